@@ -1,0 +1,99 @@
+"""The one interface every decision-maker implements: planners, the teacher and the student.
+
+A planner scores every candidate move of one UAV (``ActionValues``: Q in [0, 100] with a
+reason). The UAVs decide one after another (the paper's footnote 1): each sees the cells the
+UAVs earlier in the order have claimed, and never picks a blocked cell. ``decide_team`` runs
+that chain headless; the policy node runs the same ``choose`` for its own UAV.
+"""
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Iterable, Optional
+
+from ..world.grid import Cell
+from ..world.snapshot import Snapshot
+
+
+@dataclass(frozen=True)
+class ActionValues:
+    """The values of every candidate action of one UAV at one step.
+
+    cells:   the candidate cells, as ``Snapshot.actions`` lists them.
+    scores:  Q [0, 100] per cell, higher is better.
+    reasons: one short reason per cell (may be empty strings).
+    source:  who scored them (``greedy``, ``expert``, ``gemini``, ``student``, ...).
+    """
+
+    uav_id: int
+    cells: tuple[Cell, ...]
+    scores: tuple[float, ...]
+    reasons: tuple[str, ...]
+    source: str
+
+    def __post_init__(self):
+        if not (len(self.cells) == len(self.scores) == len(self.reasons)):
+            raise ValueError("cells, scores and reasons must have one entry per candidate")
+
+
+def blocked_cells(snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> set[Cell]:
+    """Cells UAV ``uav_id`` must not pick: those claimed by earlier intents, and the current
+    cells of the other UAVs that have not decided yet (they may stay)."""
+    blocked = set(claimed.values())
+    for a in snap.agents:
+        if a.id != uav_id and a.id not in claimed:
+            blocked.add(a.cell)
+    return blocked
+
+
+def choose(values: ActionValues, blocked: Iterable[Cell], current: Cell) -> Cell:
+    """The best-scored candidate that is not blocked (ties: the earlier candidate). When every
+    candidate is blocked the UAV stays where it is."""
+    blocked = set(blocked)
+    best: Optional[Cell] = None
+    best_score = float("-inf")
+    for cell, score in zip(values.cells, values.scores):
+        if cell in blocked:
+            continue
+        if score > best_score:
+            best, best_score = cell, score
+    return best if best is not None else current
+
+
+class Planner(ABC):
+    """Scores the candidate moves of one UAV. Subclasses set ``name``."""
+
+    name = "planner"
+
+    def reset(self, seed: int = 0) -> None:
+        """Called at the start of a mission (seeded planners re-seed here)."""
+
+    @abstractmethod
+    def score(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> ActionValues:
+        """Score every cell of ``snap.actions(uav_id)`` given the earlier UAVs' claims."""
+
+
+@dataclass(frozen=True)
+class Decision:
+    uav_id: int
+    cell: Cell
+    values: ActionValues
+
+
+def decide_one(planner: Planner, snap: Snapshot, uav_id: int,
+               claimed: dict[int, Cell], extra_blocked: Iterable[Cell] = ()) -> Decision:
+    """One UAV's decision in the chain."""
+    values = planner.score(snap, uav_id, claimed)
+    blocked = blocked_cells(snap, uav_id, claimed) | set(extra_blocked)
+    return Decision(uav_id, choose(values, blocked, snap.agent(uav_id).cell), values)
+
+
+def decide_team(planner: Planner, snap: Snapshot) -> dict[int, Decision]:
+    """Every alive UAV decides in ``snap.order``, each seeing the earlier claims."""
+    claimed: dict[int, Cell] = {}
+    out: dict[int, Decision] = {}
+    for uav_id in snap.order:
+        d = decide_one(planner, snap, uav_id, claimed)
+        claimed[uav_id] = d.cell
+        out[uav_id] = d
+    return out

@@ -1,0 +1,104 @@
+"""The scenario data model: what a mission file describes, as frozen dataclasses.
+
+Cells are ``(x, y)`` tuples of ints, ``0 <= x < width``, ``0 <= y < height``.
+Loading and validation live in ``scenario.loader``; random scenarios in ``scenario.generator``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional
+
+Cell = tuple[int, int]
+
+ON_FAILURE_CHOICES = ("lose_coverage", "keep_coverage")
+
+
+@dataclass(frozen=True)
+class UavSpec:
+    """One UAV: its id, Chebyshev coverage radius [cells] and start cell (None: drawn from the seed)."""
+
+    id: int
+    radius: int
+    start: Optional[Cell] = None
+
+
+@dataclass(frozen=True)
+class DynamicObstacles:
+    """Seeded dynamic obstacles.
+
+    count:       moving obstacles placed at reset on random free cells.
+    move_prob:   probability [0, 1] per step that a moving obstacle moves to a random free
+                 8-neighbour (never onto a UAV, another obstacle or outside the grid).
+    appear_rate: probability [0, 1] per step, per free cell without a UAV, that the cell turns
+                 into a transient obstacle.
+    lifetime:    steps a transient obstacle lasts before it vanishes.
+    """
+
+    count: int = 0
+    move_prob: float = 0.0
+    appear_rate: float = 0.0
+    lifetime: int = 10
+
+    @property
+    def active(self) -> bool:
+        return self.count > 0 or self.appear_rate > 0.0
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something that happens at the start of step ``step``: a UAV fails, or one joins."""
+
+    step: int
+    fail: Optional[int] = None
+    join: Optional[UavSpec] = None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A whole mission: grid, obstacles, UAVs, events and the stopping rule."""
+
+    name: str
+    seed: int
+    width: int
+    height: int
+    uavs: tuple[UavSpec, ...]
+    threshold: float = 0.99
+    max_steps: int = 300
+    on_failure: str = "lose_coverage"
+    static_obstacles: tuple[Cell, ...] = ()
+    dynamic: DynamicObstacles = field(default_factory=DynamicObstacles)
+    events: tuple[Event, ...] = ()
+
+    def to_dict(self) -> dict:
+        """The scenario as the YAML mapping that ``scenario.loader`` reads back."""
+        def uav(u: UavSpec) -> dict:
+            d = {"id": u.id, "radius": u.radius}
+            if u.start is not None:
+                d["start"] = list(u.start)
+            return d
+
+        events = []
+        for e in self.events:
+            if e.fail is not None:
+                events.append({"step": e.step, "fail": e.fail})
+            if e.join is not None:
+                events.append({"step": e.step, "join": uav(e.join)})
+        return {
+            "name": self.name,
+            "seed": self.seed,
+            "grid": {"width": self.width, "height": self.height},
+            "threshold": self.threshold,
+            "max_steps": self.max_steps,
+            "on_failure": self.on_failure,
+            "obstacles": {
+                "static": [list(c) for c in self.static_obstacles],
+                "dynamic": {
+                    "count": self.dynamic.count,
+                    "move_prob": self.dynamic.move_prob,
+                    "appear_rate": self.dynamic.appear_rate,
+                    "lifetime": self.dynamic.lifetime,
+                },
+            },
+            "uavs": [uav(u) for u in self.uavs],
+            "events": events,
+        }

@@ -1,0 +1,84 @@
+"""A read-only view of the world at one step: all a planner, the teacher or the feature
+encoder may look at. The headless runner builds it from the ``World``; the policy node builds
+the same object from the simulator's messages, so both decide on identical inputs.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from .grid import Cell, candidate_cells, footprint_slices
+
+
+@dataclass(frozen=True)
+class AgentView:
+    """One alive UAV: id, cell [grid cells], Chebyshev radius [cells], the cells it has
+    occupied from its start up to now (``path[-1] == cell``)."""
+
+    id: int
+    cell: Cell
+    radius: int
+    path: tuple[Cell, ...]
+
+    @property
+    def last_move(self) -> tuple[int, int]:
+        """``p(t) - p(t-1)`` [cells]; zero at the first step."""
+        if len(self.path) < 2:
+            return (0, 0)
+        (x0, y0), (x1, y1) = self.path[-2], self.path[-1]
+        return (x1 - x0, y1 - y0)
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """The world at step ``step``.
+
+    obstacles: ``(height, width)`` bool, True where an obstacle is at this step.
+    covered:   ``(height, width)`` bool, True where the cell has been covered.
+    agents:    the alive UAVs, in decision order for this step.
+    coverage_history: C(0..step).
+    """
+
+    step: int
+    width: int
+    height: int
+    threshold: float
+    obstacles: np.ndarray
+    covered: np.ndarray
+    agents: tuple[AgentView, ...]
+    coverage_history: tuple[float, ...] = field(default=())
+
+    @property
+    def order(self) -> tuple[int, ...]:
+        return tuple(a.id for a in self.agents)
+
+    @cached_property
+    def by_id(self) -> dict[int, AgentView]:
+        return {a.id: a for a in self.agents}
+
+    def agent(self, uav_id: int) -> AgentView:
+        return self.by_id[uav_id]
+
+    @cached_property
+    def free(self) -> np.ndarray:
+        return ~self.obstacles
+
+    @property
+    def coverage(self) -> float:
+        free = int(self.free.sum())
+        return float((self.covered & self.free).sum()) / free if free else 1.0
+
+    def actions(self, uav_id: int) -> list[Cell]:
+        """The candidate cells of a UAV: within its radius, inside the grid, obstacle-free."""
+        a = self.by_id[uav_id]
+        return candidate_cells(a.cell, a.radius, self.obstacles)
+
+    def ego_coverage(self, uav_id: int) -> np.ndarray:
+        """Cells within the UAV's footprint at any step so far (the paper's eq. 8)."""
+        a = self.by_id[uav_id]
+        mask = np.zeros((self.height, self.width), dtype=bool)
+        for c in set(a.path):
+            mask[footprint_slices(c, a.radius, self.width, self.height)] = True
+        return mask

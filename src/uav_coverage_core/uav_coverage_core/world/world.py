@@ -1,0 +1,275 @@
+"""The world's rules: UAVs on a grid, coverage, dynamic obstacles, failures and joins.
+
+A step moves every alive UAV at once. The world never lets a constraint break: every move is
+checked (``check_moves``); a caller may re-decide the offending UAVs through a resolver hook,
+and whatever still breaks a rule is settled by keeping the offending UAV in place.
+The same scenario and seed always give the same mission.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Optional
+
+import numpy as np
+
+from ..scenario.model import Scenario, UavSpec
+from .grid import Cell, candidate_cells, chebyshev, footprint_slices, in_grid, lower_bound_steps
+from .obstacles import DynamicObstacleField
+from .snapshot import AgentView, Snapshot
+
+VIOLATION_KINDS = ("collision", "obstacle", "outside", "too_far")
+
+
+@dataclass(frozen=True)
+class Violation:
+    """A move that would break a rule: ``kind`` in VIOLATION_KINDS; ``other`` is the UAV it
+    would collide with (collisions only)."""
+
+    uav_id: int
+    kind: str
+    target: Cell
+    other: Optional[int] = None
+
+
+# resolver(world, violations, moves) -> revised moves for (some of) the offending UAVs
+Resolver = Callable[["World", list[Violation], dict[int, Cell]], dict[int, Cell]]
+
+
+@dataclass
+class UavState:
+    id: int
+    radius: int
+    cell: Cell
+    path: list[Cell]
+    marked: np.ndarray  # cells this UAV has covered (in its footprint while free)
+    alive: bool = True
+
+
+@dataclass
+class StepResult:
+    step: int                       # the step reached
+    requested: dict[int, Cell]      # moves as first asked
+    executed: dict[int, Cell]       # cells the UAVs are on now
+    violations: list[Violation] = field(default_factory=list)  # found before resolution
+
+
+class World:
+    """A mission in progress. ``step`` is t; ``coverage_history[t]`` is C(t)."""
+
+    def __init__(self, scenario: Scenario):
+        self.scenario = scenario
+        self.width, self.height = scenario.width, scenario.height
+        self.threshold = scenario.threshold
+        self.static = np.zeros((self.height, self.width), dtype=bool)
+        for x, y in scenario.static_obstacles:
+            self.static[y, x] = True
+        seeds = np.random.SeedSequence(scenario.seed).spawn(2)
+        self._place_rng = np.random.default_rng(seeds[0])
+        self.dynamic = DynamicObstacleField(scenario.dynamic, self.static,
+                                            np.random.default_rng(seeds[1]))
+        self.step = 0
+        self.uavs: dict[int, UavState] = {}
+        self.covered = np.zeros((self.height, self.width), dtype=bool)
+        self.coverage_history: list[float] = []
+        self.rejected = {k: 0 for k in VIOLATION_KINDS}
+        self.events_log: list[dict] = []
+        self._events = sorted(scenario.events, key=lambda e: e.step)
+        self.obstacles = self.static.copy()
+        starts = [u.start for u in scenario.uavs if u.start is not None]
+        self.dynamic.place(set(starts))
+        self.obstacles = self.static | self.dynamic.mask()
+        for spec in scenario.uavs:
+            self.add_uav(spec, mark=False)
+        self._apply_events()
+        self._mark_footprints()
+        self.coverage_history.append(self.coverage())
+
+    # ----------------------------------------------------------------- queries
+    @property
+    def free(self) -> np.ndarray:
+        return ~self.obstacles
+
+    def alive_ids(self) -> list[int]:
+        return sorted(i for i, u in self.uavs.items() if u.alive)
+
+    def decision_order(self) -> list[int]:
+        """The order the UAVs decide in at this step: alive UAVs by ascending id."""
+        return self.alive_ids()
+
+    def positions(self) -> dict[int, Cell]:
+        return {i: self.uavs[i].cell for i in self.alive_ids()}
+
+    def coverage(self) -> float:
+        """C(t) = |covered & free(t)| / |free(t)|."""
+        free = self.free
+        n_free = int(np.count_nonzero(free))
+        return np.count_nonzero(self.covered & free) / n_free if n_free else 1.0
+
+    @property
+    def reached(self) -> bool:
+        return self.coverage_history[-1] >= self.threshold
+
+    @property
+    def done(self) -> bool:
+        return self.reached or self.step >= self.scenario.max_steps or not self.alive_ids()
+
+    def steps_to_threshold(self) -> Optional[int]:
+        for t, c in enumerate(self.coverage_history):
+            if c >= self.threshold:
+                return t
+        return None
+
+    def actions(self, uav_id: int) -> list[Cell]:
+        u = self.uavs[uav_id]
+        return candidate_cells(u.cell, u.radius, self.obstacles)
+
+    def lower_bound(self) -> int:
+        """The area lower bound for the scenario's initial team and static map."""
+        free = int(np.count_nonzero(~self.static)) - len(self.dynamic.movers)
+        return lower_bound_steps(free, self.threshold, [u.radius for u in self.scenario.uavs])
+
+    def snapshot(self) -> Snapshot:
+        agents = tuple(AgentView(i, self.uavs[i].cell, self.uavs[i].radius,
+                                 tuple(self.uavs[i].path)) for i in self.decision_order())
+        return Snapshot(self.step, self.width, self.height, self.threshold,
+                        self.obstacles.copy(), self.covered.copy(), agents,
+                        tuple(self.coverage_history))
+
+    # ------------------------------------------------------------- the rules
+    def check_moves(self, moves: dict[int, Cell]) -> list[Violation]:
+        """Every rule the joint move would break. UAVs absent from ``moves`` stay."""
+        out: list[Violation] = []
+        targets: dict[int, Cell] = {}
+        for i in self.decision_order():
+            u = self.uavs[i]
+            t = tuple(int(v) for v in moves.get(i, u.cell))
+            targets[i] = t
+            if not in_grid(t, self.width, self.height):
+                out.append(Violation(i, "outside", t))
+            elif chebyshev(t, u.cell) > u.radius:
+                out.append(Violation(i, "too_far", t))
+            elif self.obstacles[t[1], t[0]]:
+                out.append(Violation(i, "obstacle", t))
+        seen: dict[Cell, int] = {}
+        for i in self.decision_order():
+            t = targets[i]
+            if t in seen:
+                out.append(Violation(i, "collision", t, other=seen[t]))
+            else:
+                seen[t] = i
+        return out
+
+    def resolve_in_place(self, moves: dict[int, Cell]) -> dict[int, Cell]:
+        """The world's own settlement: every offending UAV stays where it is. Of UAVs that
+        would share a cell, one already there keeps it, else the first in decision order."""
+        order = self.decision_order()
+        targets = {i: tuple(int(v) for v in moves.get(i, self.uavs[i].cell)) for i in order}
+        for v in self.check_moves(targets):
+            if v.kind != "collision":
+                targets[v.uav_id] = self.uavs[v.uav_id].cell
+        while True:
+            claims: dict[Cell, list[int]] = {}
+            for i in order:
+                claims.setdefault(targets[i], []).append(i)
+            changed = False
+            for cell, ids in claims.items():
+                if len(ids) < 2:
+                    continue
+                keeper = next((i for i in ids if self.uavs[i].cell == cell), ids[0])
+                for i in ids:
+                    if i != keeper and targets[i] != self.uavs[i].cell:
+                        targets[i] = self.uavs[i].cell
+                        changed = True
+            if not changed:
+                return targets
+
+    def apply(self, moves: dict[int, Cell], resolver: Optional[Resolver] = None,
+              max_retries: int = 2) -> StepResult:
+        """Advance one step. ``resolver`` re-decides offending UAVs up to ``max_retries``
+        times; what still breaks a rule is settled by ``resolve_in_place``."""
+        requested = {i: tuple(int(v) for v in c) for i, c in moves.items()}
+        current = dict(requested)
+        first = self.check_moves(current)
+        found = first
+        for _ in range(max_retries if resolver else 0):
+            if not found:
+                break
+            current.update(resolver(self, found, dict(current)))
+            found = self.check_moves(current)
+        for v in first:
+            self.rejected[v.kind] += 1
+        targets = self.resolve_in_place(current)
+        assert not self.check_moves(targets), "resolution left a violation"
+        for i, cell in targets.items():
+            u = self.uavs[i]
+            u.cell = cell
+            u.path.append(cell)
+        self.step += 1
+        self.dynamic.advance(self.step, set(targets.values()))
+        self.obstacles = self.static | self.dynamic.mask()
+        self._apply_events()
+        self._mark_footprints()
+        self.coverage_history.append(self.coverage())
+        return StepResult(self.step, requested, self.positions(), first)
+
+    # ------------------------------------------------------ failures and joins
+    def fail_uav(self, uav_id: int) -> None:
+        """The UAV stops and is removed. With ``lose_coverage`` the cells only it had covered
+        become uncovered again."""
+        u = self.uavs.get(uav_id)
+        if u is None or not u.alive:
+            raise ValueError(f"UAV {uav_id} is not alive: cannot fail it")
+        u.alive = False
+        if self.scenario.on_failure == "lose_coverage":
+            others = np.zeros_like(self.covered)
+            for j in self.alive_ids():
+                others |= self.uavs[j].marked
+            self.covered &= ~(u.marked & ~others)
+        self.events_log.append({"step": self.step, "fail": uav_id})
+
+    def add_uav(self, spec: UavSpec, mark: bool = True) -> Cell:
+        """A UAV joins at ``spec.start``; with no start, or a start that is not free, the nearest
+        free cell (ties by row-major order, or a seeded draw when no start was given)."""
+        if spec.id in self.uavs and self.uavs[spec.id].alive:
+            raise ValueError(f"UAV {spec.id} is already flying")
+        occupied = self.obstacles.copy()
+        for c in self.positions().values():
+            occupied[c[1], c[0]] = True
+        if not (~occupied).any():
+            raise ValueError("no free cell left for a joining UAV")
+        if spec.start is None:
+            ys, xs = np.nonzero(~occupied)
+            k = int(self._place_rng.integers(len(xs)))
+            cell = (int(xs[k]), int(ys[k]))
+        elif in_grid(spec.start, self.width, self.height) and not occupied[spec.start[1], spec.start[0]]:
+            cell = tuple(spec.start)
+        else:
+            ys, xs = np.nonzero(~occupied)
+            d = np.maximum(np.abs(xs - spec.start[0]), np.abs(ys - spec.start[1]))
+            k = int(np.argmin(d))
+            cell = (int(xs[k]), int(ys[k]))
+        self.uavs[spec.id] = UavState(spec.id, spec.radius, cell, [cell],
+                                      np.zeros_like(self.covered))
+        if mark:
+            self._mark_footprints()
+            if self.coverage_history:
+                self.coverage_history[-1] = self.coverage()
+            self.events_log.append({"step": self.step, "join": spec.id, "cell": list(cell)})
+        return cell
+
+    def _apply_events(self) -> None:
+        while self._events and self._events[0].step <= self.step:
+            e = self._events.pop(0)
+            if e.fail is not None and e.fail in self.uavs and self.uavs[e.fail].alive:
+                self.fail_uav(e.fail)
+            if e.join is not None:
+                self.add_uav(e.join)
+
+    def _mark_footprints(self) -> None:
+        free = self.free
+        for i in self.alive_ids():
+            u = self.uavs[i]
+            sl = footprint_slices(u.cell, u.radius, self.width, self.height)
+            f = free[sl]
+            u.marked[sl] |= f
+            self.covered[sl] |= f
