@@ -1,0 +1,16 @@
+# The scenario format by example (cells are [x, y]; steps are world steps).
+name: example
+seed: 7
+grid: {width: 30, height: 25}
+threshold: 0.99
+max_steps: 300
+on_failure: lose_coverage        # or keep_coverage
+obstacles:
+  static: [[3, 4], [3, 5]]       # cells [x, y]
+  dynamic: {count: 4, move_prob: 0.3, appear_rate: 0.01, lifetime: 10}
+uavs:
+  - {id: 0, radius: 1, start: [0, 0]}
+  - {id: 1, radius: 3}           # no start: a free cell drawn from the seed
+events:
+  - {step: 15, fail: 1}
+  - {step: 20, join: {id: 2, radius: 2, start: [29, 24]}}
