@@ -20,6 +20,7 @@ class DynamicObstacleField:
         self.height, self.width = static.shape
         self.movers: list[Cell] = []
         self.transient: dict[Cell, int] = {}  # cell -> step at which it vanishes
+        self._transient_mask = np.zeros_like(static, dtype=bool)  # the cells of ``transient``
 
     def place(self, uav_cells: set[Cell]) -> None:
         """Put the movers on distinct random free cells that hold no UAV."""
@@ -33,27 +34,35 @@ class DynamicObstacleField:
 
     def mask(self) -> np.ndarray:
         """``(height, width)`` bool: the dynamic obstacle cells now."""
-        m = np.zeros((self.height, self.width), dtype=bool)
-        for x, y in self.movers:
-            m[y, x] = True
-        for x, y in self.transient:
+        m = self._transient_mask.copy()
+        for x, y in self.movers:  # a loop beats fancy indexing for a few cells
             m[y, x] = True
         return m
 
     def advance(self, new_step: int, uav_cells: set[Cell]) -> None:
-        """Move to step ``new_step``: expire, move and spawn, avoiding UAV cells."""
+        """Move to step ``new_step``: expire, move and spawn, avoiding UAV cells.
+
+        Draws from the generator in a fixed order: per mover one ``random()`` and, when it
+        moves and has a free neighbour, one ``integers(options)``; then one ``random((H, W))``
+        when ``appear_rate > 0``."""
         if not self.spec.active:
             return
-        self.transient = {c: end for c, end in self.transient.items() if end > new_step}
+        for c in [c for c, end in self.transient.items() if end <= new_step]:
+            del self.transient[c]
+            self._transient_mask[c[1], c[0]] = False
         occupied = self.static | self.mask()
         for x, y in uav_cells:
             occupied[y, x] = True
+        w, h = self.width, self.height
         for i, (x, y) in enumerate(self.movers):
             if self.rng.random() >= self.spec.move_prob:
                 continue
+            # one 3x3 patch as Python lists: scalar numpy indexing costs far more per cell
+            x0, y0 = max(0, x - 1), max(0, y - 1)
+            patch = occupied[y0:y + 2, x0:x + 2].tolist()
             options = [(x + dx, y + dy) for dx, dy in _NEIGHBOURS
-                       if 0 <= x + dx < self.width and 0 <= y + dy < self.height
-                       and not occupied[y + dy, x + dx]]
+                       if 0 <= x + dx < w and 0 <= y + dy < h
+                       and not patch[y + dy - y0][x + dx - x0]]
             if not options:
                 continue
             nx, ny = options[int(self.rng.integers(len(options)))]
@@ -61,7 +70,10 @@ class DynamicObstacleField:
             occupied[ny, nx] = True
             self.movers[i] = (nx, ny)
         if self.spec.appear_rate > 0.0:
-            spawn = (self.rng.random((self.height, self.width)) < self.spec.appear_rate) & ~occupied
+            spawn = self.rng.random((h, w)) < self.spec.appear_rate
+            spawn &= ~occupied
             ys, xs = np.nonzero(spawn)
+            end = new_step + self.spec.lifetime
             for x, y in zip(xs.tolist(), ys.tolist()):
-                self.transient[(x, y)] = new_step + self.spec.lifetime
+                self.transient[(x, y)] = end
+            self._transient_mask |= spawn

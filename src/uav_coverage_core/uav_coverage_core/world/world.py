@@ -13,7 +13,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from ..scenario.model import Scenario, UavSpec
-from .grid import Cell, candidate_cells, chebyshev, footprint_slices, in_grid, lower_bound_steps
+from .grid import Cell, candidate_cells, in_grid, lower_bound_steps
 from .obstacles import DynamicObstacleField
 from .snapshot import AgentView, Snapshot
 
@@ -78,7 +78,8 @@ class World:
         starts = [u.start for u in scenario.uavs if u.start is not None]
         self.dynamic.place(set(starts))
         self.obstacles = self.static | self.dynamic.mask()
-        for spec in scenario.uavs:
+        # UAVs with a given start first, so a seeded draw never takes a start the file named
+        for spec in sorted(scenario.uavs, key=lambda s: s.start is None):
             self.add_uav(spec, mark=False)
         self._apply_events()
         self._mark_footprints()
@@ -140,18 +141,22 @@ class World:
         """Every rule the joint move would break. UAVs absent from ``moves`` stay."""
         out: list[Violation] = []
         targets: dict[int, Cell] = {}
-        for i in self.decision_order():
+        order = self.decision_order()
+        width, height, obstacles = self.width, self.height, self.obstacles
+        for i in order:  # inlined in_grid / chebyshev: this runs every step for every UAV
             u = self.uavs[i]
-            t = tuple(int(v) for v in moves.get(i, u.cell))
+            c = moves.get(i)
+            t = u.cell if c is None else tuple(map(int, c))
             targets[i] = t
-            if not in_grid(t, self.width, self.height):
+            x, y = t[0], t[1]
+            if not (0 <= x < width and 0 <= y < height):
                 out.append(Violation(i, "outside", t))
-            elif chebyshev(t, u.cell) > u.radius:
+            elif max(abs(x - u.cell[0]), abs(y - u.cell[1])) > u.radius:
                 out.append(Violation(i, "too_far", t))
-            elif self.obstacles[t[1], t[0]]:
+            elif obstacles[y, x]:
                 out.append(Violation(i, "obstacle", t))
         seen: dict[Cell, int] = {}
-        for i in self.decision_order():
+        for i in order:
             t = targets[i]
             if t in seen:
                 out.append(Violation(i, "collision", t, other=seen[t]))
@@ -187,7 +192,7 @@ class World:
               max_retries: int = 2) -> StepResult:
         """Advance one step. ``resolver`` re-decides offending UAVs up to ``max_retries``
         times; what still breaks a rule is settled by ``resolve_in_place``."""
-        requested = {i: tuple(int(v) for v in c) for i, c in moves.items()}
+        requested = {i: tuple(map(int, c)) for i, c in moves.items()}
         current = dict(requested)
         first = self.check_moves(current)
         found = first
@@ -198,15 +203,20 @@ class World:
             found = self.check_moves(current)
         for v in first:
             self.rejected[v.kind] += 1
-        targets = self.resolve_in_place(current)
-        assert not self.check_moves(targets), "resolution left a violation"
+        if found:
+            targets = self.resolve_in_place(current)
+            assert not self.check_moves(targets), "resolution left a violation"
+        else:  # nothing to settle: resolve_in_place would return the moves unchanged
+            targets = {i: tuple(map(int, current[i])) if i in current else self.uavs[i].cell
+                       for i in self.decision_order()}
         for i, cell in targets.items():
             u = self.uavs[i]
             u.cell = cell
             u.path.append(cell)
         self.step += 1
-        self.dynamic.advance(self.step, set(targets.values()))
-        self.obstacles = self.static | self.dynamic.mask()
+        if self.dynamic.spec.active:  # inactive: the map stays the static one
+            self.dynamic.advance(self.step, set(targets.values()))
+            self.obstacles = self.static | self.dynamic.mask()
         self._apply_events()
         self._mark_footprints()
         self.coverage_history.append(self.coverage())
@@ -225,6 +235,7 @@ class World:
             for j in self.alive_ids():
                 others |= self.uavs[j].marked
             self.covered &= ~(u.marked & ~others)
+            self._refresh_coverage()
         self.events_log.append({"step": self.step, "fail": uav_id})
 
     def add_uav(self, spec: UavSpec, mark: bool = True) -> Cell:
@@ -252,10 +263,15 @@ class World:
                                       np.zeros_like(self.covered))
         if mark:
             self._mark_footprints()
-            if self.coverage_history:
-                self.coverage_history[-1] = self.coverage()
+            self._refresh_coverage()
             self.events_log.append({"step": self.step, "join": spec.id, "cell": list(cell)})
         return cell
+
+    def _refresh_coverage(self) -> None:
+        """After a fail or join between steps, C(t) of the current step reflects it. Inside
+        ``apply`` (events of a new step, C(t) not yet recorded) the past entry stays as it was."""
+        if len(self.coverage_history) == self.step + 1:
+            self.coverage_history[-1] = self.coverage()
 
     def _apply_events(self) -> None:
         while self._events and self._events[0].step <= self.step:
@@ -267,9 +283,14 @@ class World:
 
     def _mark_footprints(self) -> None:
         free = self.free
+        w, h = self.width, self.height
         for i in self.alive_ids():
             u = self.uavs[i]
-            sl = footprint_slices(u.cell, u.radius, self.width, self.height)
+            (x, y), r = u.cell, u.radius  # footprint_slices, inlined (every UAV, every step)
+            sl = (slice(max(0, y - r), min(h, y + r + 1)), slice(max(0, x - r), min(w, x + r + 1)))
             f = free[sl]
-            u.marked[sl] |= f
-            self.covered[sl] |= f
+            # in place on views: ``a[sl] |= f`` would also copy the result back into ``a``
+            marked = u.marked[sl]
+            marked |= f
+            covered = self.covered[sl]
+            covered |= f
