@@ -1,0 +1,279 @@
+"""The student's feature encoder (numpy only): one ``Snapshot`` + ego UAV -> ``Features``.
+
+Training (snapshots rebuilt from bagged ``AgentStates`` by ``world.msg_codec``) and the policy
+node (``planners.student``) both call ``encode``; nothing else turns a world into tensors.
+Cells are ``(x, y)`` [grid cells]; maps are indexed ``[y, x]``. ``G = max(W, H, MIN_GRID)``; the
+grid sits at the top-left of the ``G x G`` maps and the rest is padding. ``r`` is the ego's
+Chebyshev radius [cells], ``r1 = max(r, 1)``, ``A = (2r + 1)^2`` its full footprint area.
+"The other UAVs' next cells": the cell an earlier UAV claimed this step, else the current cell
+of a UAV that has not decided yet (it may stay).
+
+Spatial ``(6, G, G)`` float32, binary (the paper's eqs. 6-12):
+
+==  ==============  ==============================================================  =========
+ch  name            definition                                                      padding
+==  ==============  ==============================================================  =========
+0   ego_footprint   cells within r of the ego's cell (eq. 7)                        0
+1   ego_coverage    cells in the ego's footprint at any step of its path (eq. 8)    0
+2   others_fp       cells in any other alive UAV's current footprint (eq. 9)        0
+3   covered         cells covered by any UAV so far (eq. 10)                        0
+4   frontier        covered cells with an 8-neighbour that is free and uncovered    0
+                    (eq. 11; an obstacle is not "still to cover")
+5   obstacles       obstacle at this step (eq. 12)                                  1
+==  ==============  ==============================================================  =========
+
+Agents ``(N, 8)`` float32, the ego first, then the others in decision order (eqs. 13-14):
+
+==  ========  =====================================  ======================================
+#   name      definition                             normalisation
+==  ========  =====================================  ======================================
+0   x         the UAV's cell x                       / max(W - 1, 1) -> [0, 1]
+1   y         the UAV's cell y                       / max(H - 1, 1) -> [0, 1]
+2   ego       1 for the ego UAV, else 0              {0, 1}
+3   radius    r_j [cells]                            / 3 (radii 1..3 -> 0.33..1)
+4   move_dx   p_j(t) - p_j(t-1), x [cells]           / max(r_j, 1) -> [-1, 1]
+5   move_dy   p_j(t) - p_j(t-1), y [cells]           / max(r_j, 1) -> [-1, 1]
+6   rel_dx    p_j(t) - p_ego(t), x [cells]           / G -> (-1, 1)
+7   rel_dy    p_j(t) - p_ego(t), y [cells]           / G -> (-1, 1)
+==  ========  =====================================  ======================================
+
+Actions ``(K, 15)`` float32, one row per candidate in ``snap.actions(uav_id)`` order:
+
+==  ==============  ===========================================================  ===============
+#   name            definition                                                   normalisation
+==  ==============  ===========================================================  ===============
+0   x               candidate x                                                  / max(W-1, 1)
+1   y               candidate y                                                  / max(H-1, 1)
+2   dx              candidate x - ego x [cells]                                  / r1 -> [-1, 1]
+3   dy              candidate y - ego y [cells]                                  / r1 -> [-1, 1]
+4   stay            1 if the candidate is the ego's current cell                 {0, 1}
+5   claimed         1 if an earlier UAV's intent claimed the cell (collision)    {0, 1}
+6   occupied        1 if an undecided other UAV is on the cell (may stay)        {0, 1}
+7   near_uav        1 if within Chebyshev 1 of another UAV's next cell           {0, 1}
+8   uav_dist        Chebyshev distance to the nearest other UAV's next cell      / G, 1 if alone,
+                                                                                 clipped to 1
+9   gain            free, uncovered cells in the footprint at the candidate      / A -> [0, 1]
+10  gain_unclaimed  as 9, less cells inside earlier UAVs' claimed footprints     / A -> [0, 1]
+11  overlap         covered share of the free in-grid cells of that footprint    [0, 1]; 0 if
+                                                                                 none is free
+12  obstacle        1 if an obstacle is on the cell or on one of its 8           {0, 1}
+                    neighbours now (candidates are never obstacles themselves)
+13  uncovered_dist  Chebyshev distance from the candidate to the nearest free,   / G, 0 when all
+                    uncovered cell                                               is covered
+14  frontier        frontier cells (channel 4) in the footprint at the candidate / A -> [0, 1]
+==  ==============  ===========================================================  ===============
+
+Global ``(6,)`` float32 (eq. 16):
+
+==  ===============  ===============================================  =============
+#   name             definition                                       normalisation
+==  ===============  ===============================================  =============
+0   width            W [cells]                                        / 50
+1   height           H [cells]                                        / 50
+2   n_uavs           alive UAVs                                       / 8
+3   coverage         C(t), eq. 1                                      [0, 1]
+4   ego_radius       r [cells]                                        / 3
+5   obstacle_dens    obstacle cells / (W * H)                         [0, 1]
+==  ===============  ===============================================  =============
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+
+from ..world.grid import Cell, footprint_slices
+from ..world.snapshot import Snapshot
+from .onnx_io import ACTION_FEATURES, AGENT_FEATURES, GLOBAL_FEATURES, MIN_GRID, SPATIAL_CHANNELS
+
+# Bump whenever any feature's definition, order or normalisation changes: the runtime refuses
+# a model exported with another version.
+FEATURE_VERSION = 1
+
+SPATIAL_NAMES = ("ego_footprint", "ego_coverage", "others_fp", "covered", "frontier",
+                 "obstacles")
+AGENT_NAMES = ("x", "y", "ego", "radius", "move_dx", "move_dy", "rel_dx", "rel_dy")
+ACTION_NAMES = ("x", "y", "dx", "dy", "stay", "claimed", "occupied", "near_uav", "uav_dist",
+                "gain", "gain_unclaimed", "overlap", "obstacle", "uncovered_dist", "frontier")
+GLOBAL_NAMES = ("width", "height", "n_uavs", "coverage", "ego_radius", "obstacle_dens")
+assert len(SPATIAL_NAMES) == SPATIAL_CHANNELS and len(AGENT_NAMES) == AGENT_FEATURES
+assert len(ACTION_NAMES) == ACTION_FEATURES and len(GLOBAL_NAMES) == GLOBAL_FEATURES
+
+GRID_NORM = 50.0     # [cells] width / height scale of the global vector
+UAV_NORM = 8.0       # UAV count scale
+RADIUS_NORM = 3.0    # [cells] radius scale
+SPATIAL_PAD = np.array([0, 0, 0, 0, 0, 1], dtype=np.float32)  # per channel, outside the grid
+
+
+@dataclass(frozen=True)
+class Features:
+    """The encoded inputs of one decision (one UAV at one step); see the module tables.
+
+    cells: the candidate cells, row k of ``actions`` is ``cells[k]`` (``snap.actions`` order).
+    stay_index: index of the ego's current cell in ``cells`` (-1 if it is not a candidate).
+    coverage: C(t) in [0, 1] (the stay penalty's c_i).
+    """
+
+    spatial: np.ndarray      # (6, G, G) float32
+    agents: np.ndarray       # (N, 8) float32
+    agent_mask: np.ndarray   # (N,) bool
+    actions: np.ndarray      # (K, 15) float32
+    action_mask: np.ndarray  # (K,) bool
+    global_ctx: np.ndarray   # (6,) float32
+    cells: tuple[Cell, ...]
+    stay_index: int
+    coverage: float
+
+    @property
+    def grid(self) -> int:
+        return int(self.spatial.shape[-1])
+
+
+def grid_size(width: int, height: int) -> int:
+    """``G = max(W, H, MIN_GRID)`` [cells]."""
+    return max(int(width), int(height), MIN_GRID)
+
+
+def frontier_mask(covered: np.ndarray, free: np.ndarray) -> np.ndarray:
+    """Covered cells with at least one 8-neighbour (inside the grid) that is free and not yet
+    covered: the boundary of the covered region towards what is left to cover (eq. 11)."""
+    todo = np.pad(free & ~covered, 1, constant_values=False)
+    h, w = covered.shape
+    near = np.zeros_like(covered)
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            if dx or dy:
+                near |= todo[1 + dy:1 + dy + h, 1 + dx:1 + dx + w]
+    return covered & near
+
+
+def _tables(masks: np.ndarray) -> np.ndarray:
+    """Summed-area tables ``(M, h + 1, w + 1)`` of boolean maps ``(M, h, w)``."""
+    m, h, w = masks.shape
+    sat = np.zeros((m, h + 1, w + 1), dtype=np.int32)
+    np.cumsum(np.cumsum(masks, axis=1, dtype=np.int32), axis=2, out=sat[:, 1:, 1:])
+    return sat
+
+
+def _box_sums(sat: np.ndarray, cells: np.ndarray, radius) -> np.ndarray:
+    """Per table of ``sat`` (M, h+1, w+1), the count of True cells within Chebyshev ``radius``
+    (an int, or one per cell) of each of ``cells`` (K, 2), clipped to the grid: (M, K)."""
+    h, w = sat.shape[1] - 1, sat.shape[2] - 1
+    x0 = np.maximum(cells[:, 0] - radius, 0)
+    x1 = np.minimum(cells[:, 0] + radius + 1, w)
+    y0 = np.maximum(cells[:, 1] - radius, 0)
+    y1 = np.minimum(cells[:, 1] + radius + 1, h)
+    return sat[:, y1, x1] - sat[:, y0, x1] - sat[:, y1, x0] + sat[:, y0, x0]
+
+
+def _nearest_distance(sat: np.ndarray, cells: np.ndarray, limit: int) -> np.ndarray:
+    """Chebyshev distance [cells] from each of ``cells`` to the nearest True cell of the one
+    map whose table is ``sat`` (1, h+1, w+1); the map must hold a True cell within ``limit``.
+    A per-cell binary search on the box counts."""
+    lo = np.zeros(len(cells), dtype=np.int64)
+    hi = np.full(len(cells), int(limit), dtype=np.int64)
+    while np.any(lo < hi):
+        mid = (lo + hi) // 2
+        hit = _box_sums(sat, cells, mid)[0] > 0
+        hi = np.where(hit, mid, hi)
+        lo = np.where(hit, lo, mid + 1)
+    return lo
+
+
+def _cheb_to_nearest(cells: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """Chebyshev distance [cells] from each of ``cells`` (K, 2) to its nearest of ``targets``
+    (M, 2), M >= 1."""
+    d = np.abs(cells[:, None, :] - targets[None, :, :]).max(axis=2)
+    return d.min(axis=1)
+
+
+def encode(snap: Snapshot, uav_id: int, claimed: Mapping[int, Cell]) -> Features:
+    """Encode the decision of UAV ``uav_id`` on ``snap``, given the cells the UAVs earlier in
+    the decision order have claimed this step (``{uav_id: cell}``, as ``Planner.score`` gets)."""
+    if uav_id not in snap.by_id:
+        raise ValueError(f"UAV {uav_id} is not alive in the snapshot (alive: {list(snap.order)})")
+    w, h = snap.width, snap.height
+    g = grid_size(w, h)
+    ego = snap.agent(uav_id)
+    r = int(ego.radius)
+    r1 = max(r, 1)
+    area = float((2 * r + 1) ** 2)
+    claimed = {int(k): (int(c[0]), int(c[1])) for k, c in claimed.items() if int(k) != uav_id}
+    others = [a for a in snap.agents if a.id != uav_id]
+    free = ~snap.obstacles
+    covered = snap.covered.astype(bool)
+
+    # ------------------------------------------------------------------ spatial
+    frontier = frontier_mask(covered, free)
+    spatial = np.broadcast_to(SPATIAL_PAD[:, None, None], (SPATIAL_CHANNELS, g, g)).copy()
+    maps = np.zeros((SPATIAL_CHANNELS, h, w), dtype=bool)
+    maps[0][footprint_slices(ego.cell, r, w, h)] = True
+    maps[1] = snap.ego_coverage(uav_id)
+    for a in others:
+        maps[2][footprint_slices(a.cell, a.radius, w, h)] = True
+    maps[3] = covered
+    maps[4] = frontier
+    maps[5] = snap.obstacles
+    spatial[:, :h, :w] = maps
+
+    # ------------------------------------------------------------------- agents
+    sx, sy = 1.0 / max(w - 1, 1), 1.0 / max(h - 1, 1)
+    rows = []
+    for a in [ego] + others:
+        mx, my = a.last_move
+        ra = max(a.radius, 1)
+        rows.append((a.cell[0] * sx, a.cell[1] * sy, 1.0 if a.id == uav_id else 0.0,
+                     a.radius / RADIUS_NORM, mx / ra, my / ra,
+                     (a.cell[0] - ego.cell[0]) / g, (a.cell[1] - ego.cell[1]) / g))
+    agents = np.asarray(rows, dtype=np.float32).reshape(-1, AGENT_FEATURES)
+
+    # ------------------------------------------------------------------ actions
+    cells = snap.actions(uav_id)
+    if not cells:
+        raise ValueError(f"UAV {uav_id} at {ego.cell} has no candidate cell")
+    c = np.asarray(cells, dtype=np.int64)
+    k = len(cells)
+    act = np.zeros((k, ACTION_FEATURES), dtype=np.float32)
+    act[:, 0] = c[:, 0] * sx
+    act[:, 1] = c[:, 1] * sy
+    act[:, 2] = (c[:, 0] - ego.cell[0]) / r1
+    act[:, 3] = (c[:, 1] - ego.cell[1]) / r1
+    act[:, 4] = (c[:, 0] == ego.cell[0]) & (c[:, 1] == ego.cell[1])
+    claimed_set = set(claimed.values())
+    undecided = {a.cell for a in others if a.id not in claimed}
+    act[:, 5] = [cell in claimed_set for cell in cells]
+    act[:, 6] = [cell in undecided for cell in cells]
+    nxt = [claimed.get(a.id, a.cell) for a in others]
+    if nxt:
+        d_uav = _cheb_to_nearest(c, np.asarray(nxt, dtype=np.int64))
+        act[:, 7] = d_uav <= 1
+        act[:, 8] = np.minimum(d_uav / g, 1.0)
+    else:
+        act[:, 8] = 1.0
+    todo = free & ~covered
+    claimed_fp = np.zeros_like(todo)
+    for j, cell in claimed.items():
+        if j in snap.by_id:
+            claimed_fp[footprint_slices(cell, snap.by_id[j].radius, w, h)] = True
+    sat = _tables(np.stack([todo, todo & ~claimed_fp, free, free & covered, frontier]))
+    n_todo, n_unclaimed, n_free, n_cov, n_front = _box_sums(sat, c, r)
+    act[:, 9] = n_todo / area
+    act[:, 10] = n_unclaimed / area
+    act[:, 11] = np.where(n_free > 0, n_cov / np.maximum(n_free, 1), 0.0)
+    act[:, 12] = _box_sums(_tables(snap.obstacles[None]), c, 1)[0] > 0
+    if todo.any():
+        act[:, 13] = _nearest_distance(sat[:1], c, max(w, h)) / g
+    act[:, 14] = n_front / area
+
+    # ------------------------------------------------------------------- global
+    coverage = float(snap.coverage)
+    glob = np.asarray([w / GRID_NORM, h / GRID_NORM, len(snap.agents) / UAV_NORM, coverage,
+                       r / RADIUS_NORM, float(snap.obstacles.sum()) / (w * h)], dtype=np.float32)
+
+    stay = next((i for i, cell in enumerate(cells) if cell == ego.cell), -1)
+    return Features(spatial=spatial, agents=agents,
+                    agent_mask=np.ones(len(agents), dtype=bool), actions=act,
+                    action_mask=np.ones(k, dtype=bool), global_ctx=glob,
+                    cells=tuple((int(x), int(y)) for x, y in cells), stay_index=stay,
+                    coverage=coverage)

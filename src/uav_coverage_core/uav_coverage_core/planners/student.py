@@ -1,0 +1,157 @@
+"""The student planner: the exported Q-network run by ONNX Runtime (numpy + onnxruntime only;
+never torch, so a drone needs no PyTorch).
+
+It encodes a decision with ``features.encode`` (the encoder training uses), feeds the inputs
+named in ``features.onnx_io``, and maps the network's ``q`` (scaled [0, 1]) to Q in [0, 100]
+(clipped). It refuses a missing or corrupt file, or one exported for another feature version,
+with ``StudentModelError`` naming the file, and reloads the file when it is replaced while
+running (a changed mtime, size or inode); a replacement that fails to load is reported in
+``last_reload_error`` and the model in use is kept until the file changes again.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Mapping, Optional
+
+import numpy as np
+import onnxruntime as ort
+
+from ..features.batch import collate
+from ..features.encoder import FEATURE_VERSION, encode
+from ..features.onnx_io import INPUT_NAMES, META_FEATURE_VERSION, OUTPUT_NAMES, Q_SCALE
+from ..world.grid import Cell
+from ..world.snapshot import Snapshot
+from .base import ActionValues, Planner
+
+MODEL_ENV = "UAV_COVERAGE_STUDENT_MODEL"   # overrides the default model path
+DEFAULT_MODEL = Path("models") / "student.onnx"
+
+
+class StudentModelError(RuntimeError):
+    """The student model file is missing, corrupt or does not fit this encoder."""
+
+
+def default_model_path() -> Path:
+    """``$UAV_COVERAGE_STUDENT_MODEL`` if set, else ``models/student.onnx`` in the working
+    directory if it exists, else the repository's ``models/student.onnx`` (source checkout)."""
+    env = os.environ.get(MODEL_ENV)
+    if env:
+        return Path(env)
+    here = Path.cwd() / DEFAULT_MODEL
+    if here.exists():
+        return here
+    repo = Path(__file__).resolve().parents[4] / DEFAULT_MODEL
+    return repo if repo.exists() else here
+
+
+def _file_key(path: Path) -> tuple[int, int, int]:
+    st = path.stat()
+    return (st.st_mtime_ns, st.st_size, st.st_ino)
+
+
+class StudentPlanner(Planner):
+    """Scores candidates with the exported student network.
+
+    model_path: the .onnx file (default ``default_model_path()``).
+    intra_op_threads: ONNX Runtime threads (1: a drone's core is shared); spinning is off.
+    watch: re-check the file before each decision and reload it when it changed.
+    """
+
+    name = "student"
+
+    def __init__(self, model_path: Optional[str | os.PathLike] = None,
+                 intra_op_threads: int = 1, watch: bool = True):
+        if intra_op_threads < 1:
+            raise ValueError(f"intra_op_threads must be >= 1, got {intra_op_threads}")
+        self.model_path = Path(model_path) if model_path is not None else default_model_path()
+        self.intra_op_threads = int(intra_op_threads)
+        self.watch = watch
+        self.reloads = 0
+        self.last_reload_error: Optional[str] = None
+        self._session, self.metadata, self._key = self._load()
+
+    # ------------------------------------------------------------------ loading
+    def _options(self) -> ort.SessionOptions:
+        so = ort.SessionOptions()
+        so.intra_op_num_threads = self.intra_op_threads
+        so.inter_op_num_threads = 1
+        so.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+        so.add_session_config_entry("session.intra_op.allow_spinning", "0")
+        so.add_session_config_entry("session.inter_op.allow_spinning", "0")
+        so.log_severity_level = 3
+        return so
+
+    def _load(self):
+        path = self.model_path
+        try:
+            key = _file_key(path)
+            data = path.read_bytes()
+        except FileNotFoundError:
+            raise StudentModelError(f"student model {path} not found: export one with "
+                                    "`uav-coverage export RUN --out PATH` or pass its path"
+                                    ) from None
+        except OSError as e:
+            raise StudentModelError(f"cannot read student model {path}: {e}") from e
+        try:
+            session = ort.InferenceSession(data, self._options(),
+                                           providers=["CPUExecutionProvider"])
+        except Exception as e:  # onnxruntime raises several exception types for bad files
+            raise StudentModelError(f"student model {path} is corrupt or not an ONNX model: "
+                                    f"{str(e).strip().splitlines()[0][:200]}") from e
+        meta = dict(session.get_modelmeta().custom_metadata_map)
+        found = meta.get(META_FEATURE_VERSION)
+        if found != str(FEATURE_VERSION):
+            raise StudentModelError(
+                f"student model {path} was exported for feature version {found!r}, this "
+                f"encoder is version {FEATURE_VERSION!r}: re-export it from a run trained "
+                "with this code")
+        names_in = tuple(i.name for i in session.get_inputs())
+        names_out = tuple(o.name for o in session.get_outputs())
+        if set(names_in) != set(INPUT_NAMES) or OUTPUT_NAMES[0] not in names_out:
+            raise StudentModelError(
+                f"student model {path} has inputs {names_in} and outputs {names_out}; "
+                f"expected inputs {INPUT_NAMES} and output {OUTPUT_NAMES[0]!r}")
+        return session, meta, key
+
+    def check_reload(self) -> bool:
+        """Reload the model if its file changed since it was loaded; True if it did.
+        A file that now fails to load keeps the model in use (``last_reload_error``)."""
+        try:
+            key = _file_key(self.model_path)
+        except OSError as e:
+            self.last_reload_error = f"student model {self.model_path}: {e}"
+            return False
+        if key == self._key:
+            return False
+        try:
+            self._session, self.metadata, self._key = self._load()
+        except StudentModelError as e:
+            self._key = key            # retry only when the file changes again
+            self.last_reload_error = str(e)
+            return False
+        self.last_reload_error = None
+        self.reloads += 1
+        return True
+
+    # ---------------------------------------------------------------- deciding
+    @staticmethod
+    def encode_inputs(snap: Snapshot, uav_id: int,
+                      claimed: Mapping[int, Cell]) -> tuple[dict[str, np.ndarray], tuple]:
+        """The network's inputs (batch of 1, by ONNX name) and the candidate cells."""
+        batch = collate([encode(snap, uav_id, claimed)])
+        return batch.inputs(), batch.cells[0]
+
+    def q_values(self, inputs: Mapping[str, np.ndarray]) -> np.ndarray:
+        """The network's raw ``q`` (B, K) on inputs keyed by ONNX name (scaled Q)."""
+        feeds = {n: inputs[n] for n in INPUT_NAMES}
+        return self._session.run([OUTPUT_NAMES[0]], feeds)[0]
+
+    def score(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> ActionValues:
+        if self.watch:
+            self.check_reload()
+        inputs, cells = self.encode_inputs(snap, uav_id, claimed)
+        q = self.q_values(inputs)[0, :len(cells)]
+        scores = np.clip(np.nan_to_num(q.astype(np.float64), nan=0.0), 0.0, 1.0) * Q_SCALE
+        return ActionValues(uav_id, tuple(cells), tuple(float(s) for s in scores),
+                            ("",) * len(cells), self.name)
