@@ -1,0 +1,20 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>llm_teacher_node</name>
+  <version>0.1.0</version>
+  <description>The LLM teacher node: asks a language model (Gemini or an OpenAI-compatible server) to value each UAV's candidate moves.</description>
+  <maintainer email="maintainers@uav-coverage.dev">UAV coverage maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>uav_coverage_msgs</exec_depend>
+  <exec_depend>uav_coverage_core</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,37 @@
+"""Packaging of uav_policy_node (ament_python; built by colcon, scripts in lib/uav_policy_node for `ros2 run`)."""
+import os
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "uav_policy_node"
+
+
+def _files(folder):
+    """The files (not dot-files) directly in `folder`, to install under share/uav_policy_node/<folder>."""
+    return sorted(p for p in glob(os.path.join(folder, "*")) if os.path.isfile(p))
+
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+        ("share/" + PACKAGE + "/launch", _files("launch")),
+        ("share/" + PACKAGE + "/config", _files("config")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="UAV coverage maintainers",
+    maintainer_email="maintainers@uav-coverage.dev",
+    description="Per-UAV decision node: chooses a move from the values of its candidate actions (greedy, random or the ONNX student policy).",
+    license="Apache-2.0",
+    python_requires=">=3.11",
+    entry_points={
+        "console_scripts": [
+            "policy_node = uav_policy_node.policy_node:main",
+        ],
+    },
+)
