@@ -18,15 +18,19 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from ..planners.base import ActionValues, Planner, decide_team
+from ..planners.base import ActionValues, Decision, Planner, decide_team
 from ..scenario.model import Scenario
 from ..world.grid import Cell, chebyshev, in_grid
 from ..world.msg_codec import snapshot_roundtrip
+from ..world.snapshot import Snapshot
 from ..world.world import VIOLATION_KINDS, World
 from .plots import plot_coverage, plot_paths
 
 # progress(step, coverage) after every step: step t reached, C(t) in [0, 1]
 Progress = Callable[[int, float], None]
+# on_decide(world at t, snapshot decided on, {uav id: Decision} in decision order), before the
+# world applies the moves (e.g. a recorder writing the step's state and intents)
+OnDecide = Callable[[World, Snapshot, dict[int, Decision]], None]
 
 
 @dataclass
@@ -73,7 +77,8 @@ class MissionResult:
 
 
 def run_mission(scenario: Scenario, planner: Planner, *,
-                progress: Optional[Progress] = None) -> MissionResult:
+                progress: Optional[Progress] = None,
+                on_decide: Optional[OnDecide] = None) -> MissionResult:
     """Fly ``scenario`` with ``planner`` until C(t) >= tau, ``max_steps`` or no UAV is left.
     The planner is reset with the scenario's seed first."""
     t_start = time.perf_counter()
@@ -86,6 +91,8 @@ def run_mission(scenario: Scenario, planner: Planner, *,
         t0 = time.perf_counter()
         decisions = decide_team(planner, snap)
         decision_s = time.perf_counter() - t0
+        if on_decide is not None:
+            on_decide(world, snap, decisions)
         before = {a.id: a.cell for a in snap.agents}
         intents = {uid: d.cell for uid, d in decisions.items()}
         world.apply(intents)
