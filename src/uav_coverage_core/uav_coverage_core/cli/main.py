@@ -20,6 +20,9 @@ PROG = "uav-coverage"
 # subcommand name -> module (in the order --help lists them)
 COMMANDS: dict[str, str] = {
     "run": "uav_coverage_core.cli.cmd_run",
+    "collect": "uav_coverage_core.cli.cmd_collect",
+    "train": "uav_coverage_core.cli.cmd_train",
+    "export": "uav_coverage_core.cli.cmd_export",
 }
 
 DESCRIPTION = """\
