@@ -58,3 +58,5 @@ def planner_names() -> list[str]:
 
 register("greedy", GreedyPlanner)
 register("random", RandomPlanner)
+register("expert", "uav_coverage_core.planners.expert:ExpertPlanner")
+register("sweep", "uav_coverage_core.planners.sweep:SweepPlanner")

@@ -1,0 +1,241 @@
+"""The built-in expert: a lane-sweep coverage plan, scored move by move as the teacher's Q values.
+
+At the start of a mission (and whenever the snapshot disagrees with the plan) the expert splits
+the uncovered cells among the UAVs and gives each a lane route (``expert_lanes``). Each step it
+scores every candidate cell ``c`` of a UAV of radius ``r`` [cells] by a value in cells::
+
+    v(c) = gain(c) - rate * J(c)            rate = 3r^2 + 2r (the most one step can gain)
+
+``gain`` counts the free uncovered cells its footprint would cover there, outside the footprints
+the UAVs earlier in the decision order have claimed; ``J`` is the number of steps [steps] the
+move costs against the plan: 0 for the next waypoint, otherwise the steps still needed to reach
+it. A UAV whose route is done helps: ``J`` is then the steps to the nearest uncovered cell not
+swept by the routes of the others (any uncovered cell when there is none). Scores are
+``Q = 100 * exp(-(max v - v) / rate)`` in (0, 100], the max over the cells not blocked: the best
+free move scores 100, a move that loses one step's worth of coverage about 37. Blocked cells
+(claimed, or held by a UAV that has not decided yet) score 0.
+
+The plan is kept across steps but always checked against the snapshot: it is made again when
+the UAVs (ids, radii) change (failure, join), when covered cells were lost (``lose_coverage``),
+when a step was skipped or the planner was restarted, or when a UAV that did not follow the
+expert's advice (another policy moved it) is far from its route. A waypoint that stays out of
+reach (blocked twice, or under an obstacle) is given up, and waypoints whose footprint holds
+no uncovered cell any more are skipped.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from ..world.grid import Cell, footprint_slices
+from ..world.snapshot import Snapshot
+from .base import ActionValues, Planner, blocked_cells
+from .expert_lanes import make_plan
+from .expert_partition import Rect
+from .greedy import box_counts, nearest_distance, summed_area
+
+
+def step_rate(r: int) -> int:
+    """The most new cells one move of a UAV of radius r can add (a diagonal move)."""
+    return 3 * r * r + 2 * r
+
+
+@dataclass
+class _Track:
+    """One UAV's part of the plan: its route (cells) and the index of its next waypoint."""
+
+    radius: int
+    region: Optional[Rect]
+    route: list[Cell]
+    ptr: int = 0
+    last_cell: Optional[Cell] = None
+    stuck: int = 0
+    on_route: Optional[Cell] = None  # the last cell where the UAV was where the plan said
+    advised: Optional[Cell] = None   # the best unblocked cell the expert scored last
+
+    @property
+    def target(self) -> Optional[Cell]:
+        return self.route[self.ptr] if self.ptr < len(self.route) else None
+
+
+@dataclass
+class _State:
+    key: tuple                      # (width, height, ((id, radius), ...))
+    tracks: dict[int, _Track]
+    step: int
+    covered: np.ndarray
+
+
+@dataclass
+class _StepContext:
+    snap: Snapshot
+    uncovered: np.ndarray           # free & ~covered at this step
+    help_target: dict[int, np.ndarray] = field(default_factory=dict)
+
+
+class ExpertPlanner(Planner):
+    """Plan-following expert (see the module docstring). Deterministic: ``reset`` only
+    forgets the plan."""
+
+    name = "expert"
+
+    def __init__(self, off_route_factor: int = 2):
+        if off_route_factor < 1:
+            raise ValueError(f"off_route_factor must be >= 1, got {off_route_factor}")
+        self.off_route_factor = off_route_factor  # off route: > factor * r cells from the route
+        self.reset()
+
+    def reset(self, seed: int = 0) -> None:
+        self._state: Optional[_State] = None
+        self._ctx: Optional[_StepContext] = None
+        self.plans_made = 0
+        self.last_replan_reason = ""
+
+    # ------------------------------------------------------------------ planning
+    @staticmethod
+    def _key(snap: Snapshot) -> tuple:
+        return (snap.width, snap.height, tuple((a.id, a.radius) for a in snap.agents))
+
+    def _new_plan(self, snap: Snapshot, uncovered: np.ndarray) -> dict[int, _Track]:
+        allowed = int((1.0 - snap.threshold) * np.count_nonzero(~snap.obstacles) + 1e-9)
+        plan = make_plan(uncovered, [a.cell for a in snap.agents], [a.radius for a in snap.agents],
+                         allowed=max(0, allowed))
+        self.plans_made += 1
+        return {a.id: _Track(a.radius, plan.regions[k], plan.routes[k], 0, a.cell, 0, a.cell)
+                for k, a in enumerate(snap.agents)}
+
+    def _valid(self, st: Optional[_State], snap: Snapshot) -> bool:
+        if st is None:
+            reason = "no plan yet"
+        elif st.key != self._key(snap):
+            reason = "the UAVs changed"
+        elif snap.step not in (st.step, st.step + 1):
+            reason = f"the plan is for step {st.step}, the snapshot is step {snap.step}"
+        elif (st.covered & ~snap.covered).any():
+            reason = "covered cells were lost"
+        else:
+            return True
+        self.last_replan_reason = reason
+        return False
+
+    def _advance(self, st: _State, snap: Snapshot, uncovered: np.ndarray) -> bool:
+        """Move every track's pointer past the waypoints reached or already swept. False when
+        a UAV is far off its route (the plan must be made again)."""
+        h, w = uncovered.shape
+        for a in snap.agents:
+            tr = st.tracks[a.id]
+            window = tr.route[tr.ptr:tr.ptr + 3]
+            if a.cell in window:
+                tr.ptr += window.index(a.cell) + 1
+                tr.stuck = 0
+                tr.on_route = a.cell
+            elif snap.step != st.step:
+                tr.stuck = tr.stuck + 1 if a.cell == tr.last_cell else 0
+                if tr.stuck >= 2:  # blocked twice in a row: give that waypoint up
+                    tr.ptr += 1
+                    tr.stuck = 0
+            while tr.ptr < len(tr.route):
+                x, y = tr.route[tr.ptr]
+                if not snap.obstacles[y, x] and uncovered[footprint_slices((x, y), tr.radius, w, h)].any():
+                    break
+                tr.ptr += 1
+            ahead = tr.route[tr.ptr:tr.ptr + 8]
+            followed = a.cell in (tr.on_route, tr.advised, tr.last_cell)
+            tr.last_cell = a.cell
+            if ahead and not followed and min(
+                    max(abs(c[0] - a.cell[0]), abs(c[1] - a.cell[1])) for c in ahead
+            ) > self.off_route_factor * a.radius:
+                self.last_replan_reason = f"UAV {a.id} is off its route"
+                return False
+        return True
+
+    def _prepare(self, snap: Snapshot) -> _StepContext:
+        """Check (or make) the plan for this snapshot; once per snapshot."""
+        if self._ctx is not None and self._ctx.snap is snap:
+            return self._ctx
+        uncovered = ~snap.obstacles & ~snap.covered
+        st = self._state
+        if not self._valid(st, snap) or not self._advance(st, snap, uncovered):
+            st = _State(self._key(snap), self._new_plan(snap, uncovered), snap.step, snap.covered.copy())
+            self._advance(st, snap, uncovered)
+        st.step, st.covered = snap.step, snap.covered.copy()
+        self._state = st
+        self._ctx = ctx = _StepContext(snap, uncovered)
+        for i, tr in st.tracks.items():
+            if tr.target is None:
+                ctx.help_target[i] = self._help_target(st, snap, uncovered, i)
+        return ctx
+
+    @staticmethod
+    def _help_target(st: _State, snap: Snapshot, uncovered: np.ndarray, uav_id: int) -> np.ndarray:
+        """Uncovered cells that no other UAV's remaining route sweeps (all uncovered cells if
+        the routes sweep them all)."""
+        h, w = uncovered.shape
+        swept = np.zeros_like(uncovered)
+        for j, tr in st.tracks.items():
+            if j != uav_id:
+                for c in tr.route[tr.ptr:tr.ptr + 400]:
+                    swept[footprint_slices(c, tr.radius, w, h)] = True
+        target = uncovered & ~swept
+        return target if target.any() else uncovered
+
+    # ------------------------------------------------------------------- scoring
+    def score(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> ActionValues:
+        cells = snap.actions(uav_id)
+        if not cells:
+            return ActionValues(uav_id, (), (), (), self.name)
+        ctx = self._prepare(snap)
+        agent = snap.agent(uav_id)
+        r = agent.radius
+        if r < 1:
+            raise ValueError(f"UAV {uav_id} has radius {r}; the expert needs a radius >= 1 cell")
+        rate = float(step_rate(r))
+        new = ctx.uncovered.copy()
+        for j, c in claimed.items():
+            other = snap.by_id.get(j)
+            if other is not None:
+                new[footprint_slices(tuple(c), other.radius, snap.width, snap.height)] = False
+        xs = np.fromiter((c[0] for c in cells), dtype=np.int64, count=len(cells))
+        ys = np.fromiter((c[1] for c in cells), dtype=np.int64, count=len(cells))
+        gains = box_counts(summed_area(new), xs, ys, r).astype(float)
+        track = self._state.tracks[uav_id]
+        target = track.target
+        if target is not None:
+            d = np.maximum(np.abs(xs - target[0]), np.abs(ys - target[1]))
+            cost = np.ceil(d / r)
+            cost = np.where(d == 0, 0.0, np.maximum(cost, 1.0))
+            why_plan = f"waypoint {track.ptr + 1}/{len(track.route)} of its lane sweep"
+        else:
+            goal = ctx.help_target.get(uav_id)
+            if goal is None or not goal.any():
+                cost = np.zeros(len(cells))
+            else:
+                d = nearest_distance(summed_area(goal), xs, ys)
+                cost = np.maximum(0, np.ceil((d - r) / r))
+            why_plan = "route done: helping"
+        values = gains - rate * cost
+        blocked = blocked_cells(snap, uav_id, claimed)
+        free_k = [k for k, c in enumerate(cells) if c not in blocked]
+        best = values[free_k].max() if free_k else values.max()
+        q = 100.0 * np.exp(-np.maximum(0.0, best - values) / rate)  # the best free move: 100
+        track.advised = cells[max(free_k, key=lambda k: (values[k], -k))] if free_k else agent.cell
+        holder = {c: j for j, c in claimed.items()}
+        holder.update({a.cell: a.id for a in snap.agents if a.id != uav_id and a.id not in claimed})
+        scores, reasons = [], []
+        for k, c in enumerate(cells):
+            g = int(gains[k])
+            if c in blocked:
+                scores.append(0.0)
+                j = holder.get(c)
+                reasons.append(f"blocked: UAV {j} {'claimed it' if j in claimed else 'is here'}")
+                continue
+            scores.append(float(q[k]))
+            if target is not None and cost[k] == 0:
+                reasons.append(f"{why_plan}; +{g} new cells")
+            elif target is not None:
+                reasons.append(f"+{g} new cells; {int(cost[k])} step(s) to the next waypoint")
+            else:
+                reasons.append(f"{why_plan}; +{g} new cells; {int(cost[k])} step(s) to uncovered cells")
+        return ActionValues(uav_id, tuple(cells), tuple(scores), tuple(reasons), self.name)
