@@ -23,6 +23,7 @@ COMMANDS: dict[str, str] = {
     "collect": "uav_coverage_core.cli.cmd_collect",
     "train": "uav_coverage_core.cli.cmd_train",
     "export": "uav_coverage_core.cli.cmd_export",
+    "bench": "uav_coverage_core.cli.cmd_bench",
 }
 
 DESCRIPTION = """\

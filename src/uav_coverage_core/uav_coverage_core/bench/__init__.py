@@ -1,0 +1,10 @@
+"""The benchmark suites of ``uav-coverage bench`` (issue 6).
+
+- ``latency``: the student's decision time, ONNX Runtime against torch eager (``bench.latency``).
+- ``perf``: world steps/s, the student's decision time and the ROS round time (``bench.perf``).
+- ``paper``: the paper's Section IV with baselines and the lower bound (``bench.paper``).
+
+Shared parts (methods, jobs, the worker pool, statistics) live in ``bench.common``.
+"""
+
+SUITES = ("latency", "perf", "paper")

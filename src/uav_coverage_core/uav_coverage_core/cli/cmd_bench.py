@@ -1,0 +1,146 @@
+"""``uav-coverage bench``: the benchmark suites (latency, perf, paper) of ``uav_coverage_core.bench``."""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import sys
+from pathlib import Path
+
+from .errors import CliError
+
+HELP = "run a benchmark suite: latency, perf or the paper's experiments"
+
+DESCRIPTION = """\
+Run one benchmark suite.
+
+  latency  the student's median decision time, ONNX Runtime against torch eager (one thread
+           each, G=35, N=8, K=49) on models/student.onnx, or on an untrained export of the
+           default config when none is shipped ("model": "untrained"). --json prints one
+           JSON object with onnx_ms and torch_ms.
+  perf     world steps per second, the student's decision time (ONNX vs torch) and the ROS
+           round time for 1, 2, 4 and 8 policy nodes (when the workspace is built); a table
+           in --out/REPORT.md, also printed.
+  paper    the paper's Section IV: Table III (7 configurations x --starts starts: teacher,
+           student, leave-N-out students, frontier greedy, partition+sweep, the area lower
+           bound), Figs. 4, 5, 6c, 7, 8, 9 and a dynamic-obstacle density sweep, into
+           --out/REPORT.md with PNGs and results.json. Missions that miss tau count at their
+           step limit in means. Students come from --model (default models/student.onnx) and
+           leave_out_N.onnx beside it; missing files are skipped with a note.
+           --quick: a reduced run (3 starts, fewer trials and densities), a few minutes.
+
+examples:
+  uav-coverage bench --suite latency --json
+  uav-coverage bench --suite perf --out reports/perf
+  uav-coverage bench --suite paper --quick --out /tmp/paper-quick
+  uav-coverage bench --suite paper --out reports/paper --model models/student.onnx
+"""
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--suite", required=True, choices=("latency", "perf", "paper"),
+                        help="which suite to run")
+    parser.add_argument("--out", metavar="DIR",
+                        help="output folder for REPORT.md and figures (perf, paper; created)")
+    parser.add_argument("--json", action="store_true",
+                        help="latency: print only one JSON object on stdout")
+    parser.add_argument("--quick", action="store_true",
+                        help="a reduced run (paper: 3 starts and smaller sweeps; perf: fewer "
+                             "steps and calls)")
+    parser.add_argument("--starts", type=_positive, metavar="N",
+                        help="paper: random starts per Table III row (default 20, --quick 3)")
+    parser.add_argument("--model", metavar="PATH",
+                        help="the student's ONNX file (default models/student.onnx)")
+    parser.add_argument("--workers", type=_positive, default=2, metavar="N",
+                        help="paper: worker processes (default %(default)s)")
+    parser.add_argument("--runs", type=_positive, metavar="N",
+                        help="latency: timed calls per measurement (default 300)")
+    parser.add_argument("--no-ros", action="store_true",
+                        help="perf: skip the ROS round benchmark (reported as not run)")
+    parser.add_argument("--ros-steps", type=_positive, default=60, metavar="N",
+                        help="perf: rounds per ROS size (default %(default)s)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _out(args) -> Path:
+    if not args.out:
+        raise CliError(f"--suite {args.suite} needs --out DIR (the folder for REPORT.md)")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise CliError(f"--out {out} is a file; give a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise CliError(f"cannot create the output folder {out}: {e.strerror or e}") from None
+    return out
+
+
+def _model(args):
+    if args.model is None:
+        return None
+    path = Path(args.model)
+    if not path.is_file():
+        raise CliError(f"--model {path} not found: give an exported .onnx file "
+                       "(uav-coverage export RUN --out PATH)")
+    return path
+
+
+def _say(text: str) -> None:
+    print(text, flush=True)
+
+
+def handle(args: argparse.Namespace) -> int:
+    model = _model(args)
+    if args.suite == "latency":
+        return _latency(args, model)
+    if args.suite == "perf":
+        from ..bench.perf import run_perf
+
+        run_perf(_out(args), model=str(model) if model else None, quick=args.quick,
+                 ros=not args.no_ros, ros_steps=args.ros_steps, say=_say)
+        return 0
+    from ..bench.paper import PaperConfig, run_paper
+
+    changes = {"workers": args.workers, "model": model}
+    if args.starts:
+        changes["starts"] = args.starts
+    cfg = PaperConfig.quick_config(**changes) if args.quick else PaperConfig(**changes)
+    out = _out(args)
+    try:
+        run_paper(out, cfg, say=_say, progress=not args.quiet)
+    except ValueError as e:
+        raise CliError(str(e)) from None
+    print(f"report: {out / 'REPORT.md'}")
+    return 0
+
+
+def _latency(args, model) -> int:
+    try:
+        from ..bench.latency import latency_suite
+    except ImportError as e:
+        raise CliError(f"the latency suite needs torch and onnxruntime: {e}") from None
+    runs = args.runs or (60 if args.quick else 300)
+    # the exporter and the runtimes may print; with --json stdout holds only the JSON object
+    with contextlib.redirect_stdout(sys.stderr):
+        data = latency_suite(model, runs=runs, warmup=max(5, runs // 10))
+    if args.json:
+        print(json.dumps(data))
+    else:
+        print(f"student decision at G={data['grid']}, N={data['agents']}, K={data['actions']} "
+              f"({data['model']}): ONNX Runtime {data['onnx_ms']:.3f} ms, torch eager "
+              f"{data['torch_ms']:.3f} ms ({data['speedup']:.2f}x); encoding "
+              f"{data['encode_ms']:.3f} ms; whole decision {data['decision_ms']:.3f} ms; "
+              f"model {data['model_bytes'] / 1e6:.2f} MB")
+        if data.get("note"):
+            print("note: " + data["note"])
+    return 0
