@@ -1,0 +1,265 @@
+"""``uav-coverage run --ros``: fly a mission through the ROS 2 nodes, as separate processes.
+
+ROS-free itself (no rclpy): it starts, exactly as ``ros2 run`` would,
+``<install>/lib/<pkg>/<exe> --ros-args [-r __ns:=/uavN] --params-file <share>/<pkg>/config/
+<file>.yaml -p name:=value ...`` for the recorder, one policy node per UAV (the scenario's and
+those its events add, all up front: a node whose UAV is not flying yet waits idle), and the
+simulator, each in a process group of its own. It waits for the mission to end, stops every
+process (SIGINT to the group, SIGTERM after ``grace_s``, SIGKILL last; also on Ctrl-C or
+SIGTERM of the runner, and each child gets SIGTERM should the runner die), then reads the bag
+back and writes ``summary.json``, ``coverage.png`` and ``paths.png`` (``runner.ros_summary``).
+
+ROS domain: ``ROS_DOMAIN_ID`` from the environment when the user set one; otherwise a free id
+of 100..200 in a random order, held for the mission by a lock file in
+``$TMPDIR/uav_coverage_domains/``, so two runs on one machine never share a domain.
+``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to LOCALHOST (DDS traffic stays on this machine).
+
+Processes and domains: ``runner.ros_processes``.
+Progress: the simulator rewrites a small JSON status file every step (its ``status_file``
+parameter); the runner polls it (step, C(t), done) for the progress line and the end.
+Files in ``--out``: ``bag/`` (rosbag2, MCAP), ``logs/<node>.log``, ``scenario.yaml`` (the
+scenario flown, overrides applied), ``status.json``, and the three outputs.
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional
+
+# re-exported: callers (tests, the teacher and MAVLink runs) import these from here
+from .ros_processes import (DOMAIN_IDS, LOCK_DIR, Domain, NodeProcess,  # noqa: F401
+                            RosMissionError, node_command, pick_domain, ros_value, signals_raise,
+                            stop_processes)
+
+
+@dataclass
+class RosMission:
+    """The processes of one mission over ROS. Use as a context manager (stops everything)."""
+
+    scenario_path: Path
+    out_dir: Path
+    policy: str = "greedy"
+    uav_ids: tuple[int, ...] = ()          # policy nodes to start up front
+    deadline_s: float = 1.0                # the simulator's intent deadline [s]
+    chain_wait_s: Optional[float] = None   # the policy nodes' wait [s]; None: deadline_s / 2
+    max_retries: int = 2
+    step_period_s: float = 0.0
+    linger_s: float = -1.0
+    record: bool = True
+    sim_params: dict = field(default_factory=dict)
+    policy_params: dict = field(default_factory=dict)
+    grace_s: float = 5.0
+    env: Optional[dict] = None
+    domain: Optional[Domain] = None
+    procs: dict[str, NodeProcess] = field(default_factory=dict)
+    killed: set = field(default_factory=set)   # nodes stopped on purpose (``kill``)
+    warned: set = field(default_factory=set)
+
+    @property
+    def bag_dir(self) -> Path:
+        return self.out_dir / "bag"
+
+    @property
+    def status_path(self) -> Path:
+        return self.out_dir / "status.json"
+
+    def child_env(self) -> dict:
+        from ..workspace import workspace_env
+
+        env = workspace_env()
+        env["ROS_DOMAIN_ID"] = str(self.domain.id)
+        env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
+        env["PYTHONUNBUFFERED"] = "1"
+        return env
+
+    def __enter__(self) -> "RosMission":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+    def start(self) -> "RosMission":
+        """Start recorder, policy nodes, then the simulator (which waits for them)."""
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        if self.domain is None:
+            self.domain = pick_domain()
+        if self.env is None:
+            self.env = self.child_env()
+        self.status_path.unlink(missing_ok=True)
+        if self.record:
+            if self.bag_dir.exists():
+                raise RosMissionError(f"{self.bag_dir} exists already: give a new --out folder "
+                                      "or remove it (a bag is never overwritten)")
+            self._start("recorder", "uav_coverage_sim", "recorder_node",
+                        params={"bag_path": str(self.bag_dir)})
+        for uid in self.uav_ids:
+            self.start_policy(uid)
+        n_subs = len(self.uav_ids) + (1 if self.record else 0)
+        sim = {"scenario": str(self.scenario_path), "intent_deadline_s": float(self.deadline_s),
+               "max_retries": int(self.max_retries), "step_period_s": float(self.step_period_s),
+               "linger_s": float(self.linger_s), "status_file": str(self.status_path),
+               "wait_for_subscribers": n_subs, **self.sim_params}
+        self._start("sim", "uav_coverage_sim", "sim_node", params=sim)
+        return self
+
+    def _start(self, name: str, pkg: str, exe: str, namespace: str = "",
+               params: Optional[dict] = None) -> NodeProcess:
+        if name in self.procs and self.procs[name].running:
+            raise RosMissionError(f"node {name} is running already")
+        cmd = node_command(pkg, exe, env=self.env, namespace=namespace, params=params)
+        proc = NodeProcess(name, cmd, self.out_dir / "logs" / f"{name}.log").start(self.env)
+        self.procs[name] = proc
+        return proc
+
+    def start_policy(self, uid: int) -> NodeProcess:
+        """(Re)start the policy node of UAV ``uid`` in namespace ``/uav<uid>``."""
+        wait = self.chain_wait_s if self.chain_wait_s is not None else self.deadline_s / 2
+        # its intents must reach every policy node, the simulator and the recorder first
+        hearers = len(set(self.uav_ids) | {int(uid)}) + 1 + (1 if self.record else 0)
+        params = {"uav_id": int(uid), "backend": self.policy, "intent_deadline_s": float(wait),
+                  "wait_for_subscribers": hearers, **self.policy_params}
+        self.killed.discard(f"uav{uid}")
+        return self._start(f"uav{uid}", "uav_policy_node", "policy_node",
+                           namespace=f"/uav{uid}", params=params)
+
+    def kill(self, name: str, sig: int = signal.SIGKILL) -> None:
+        """Send ``sig`` to node ``name``'s group and reap it."""
+        p = self.procs[name]
+        self.killed.add(name)
+        p.signal(sig)
+        if p.popen is not None:
+            p.popen.wait(timeout=10)
+
+    def status(self) -> Optional[dict]:
+        """The simulator's latest status (None before its first step)."""
+        try:
+            return json.loads(self.status_path.read_text())
+        except (OSError, ValueError):
+            return None
+
+    def check_nodes(self, status: Optional[dict]) -> None:
+        """RosMissionError when the simulator or the recorder died, or a policy node died
+        before the first round was over (a bad parameter, a backend that cannot load). A
+        policy node lost later only gets a warning: the simulator flies on without it."""
+        for name, p in self.procs.items():
+            if name in self.killed or p.popen is None or p.popen.poll() is None:
+                continue
+            rc = p.popen.returncode
+            if name == "sim" and rc == 0:
+                continue
+            if name.startswith("uav") and status is not None and status.get("step", 0) > 0:
+                if name not in self.warned:
+                    self.warned.add(name)
+                    print(f"warning: node {name} exited with status {rc} at step "
+                          f"{status['step']}; the mission goes on without it (log: {p.log})",
+                          file=sys.stderr)
+                continue
+            raise RosMissionError(f"node {name} exited with status {rc} (log: {p.log}):\n"
+                                  f"{p.tail()}")
+
+    def wait_until(self, predicate, timeout_s: float, what: str, progress=None) -> dict:
+        """Poll the status until ``predicate(status)``; RosMissionError after ``timeout_s``."""
+        end = time.monotonic() + timeout_s
+        while True:
+            st = self.status()
+            if st is not None:
+                if progress is not None:
+                    progress(st)
+                if predicate(st):
+                    return st
+            self.check_nodes(st)
+            if time.monotonic() > end:
+                raise RosMissionError(f"no {what} within {timeout_s:g} s (last status: {st}); "
+                                      f"simulator log:\n{self.procs['sim'].tail()}")
+            time.sleep(0.05)
+
+    def wait_done(self, timeout_s: float, progress=None) -> dict:
+        return self.wait_until(lambda s: s.get("done"), timeout_s, "end of mission", progress)
+
+    def stop(self) -> None:
+        """Stop the nodes, the recorder last (it gets the final messages), free the domain.
+        A second Ctrl-C while stopping is ignored, so the stop always completes."""
+        import threading
+
+        main = threading.current_thread() is threading.main_thread()
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+        try:
+            nodes = [p for n, p in self.procs.items() if n != "recorder"]
+            stop_processes(nodes, self.grace_s)
+            if "recorder" in self.procs:
+                stop_processes([self.procs["recorder"]], self.grace_s)
+        finally:
+            if self.domain is not None:
+                self.domain.release()
+            if main:
+                signal.signal(signal.SIGINT, old)
+
+
+def mission_timeout_s(max_steps: int, deadline_s: float, max_retries: int,
+                      step_period_s: float, start_s: float = 60.0) -> float:
+    """An upper bound [s] on a mission's wall time: every round at its longest."""
+    return start_s + max_steps * (max(deadline_s * (1 + max_retries), step_period_s) + 0.2)
+
+
+def run_ros_mission(args) -> int:
+    """The ``uav-coverage run --ros`` handler (``args``: scenario, policy, out, seed,
+    max_steps, quiet). Returns the exit status: 0 when the mission ran (whether or not it
+    reached tau), 1 when it could not run."""
+    from ..cli.cmd_run import load, report_line
+    from ..scenario.loader import save_scenario
+    from .headless import write_outputs
+    from .ros_summary import summary_from_bag
+
+    scenario = getattr(args, "loaded_scenario", None) or load(args)   # overrides applied
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    old_bag = out / "bag"
+    if old_bag.is_dir() and ((old_bag / "metadata.yaml").exists() or any(old_bag.glob("*.mcap"))):
+        shutil.rmtree(old_bag)     # --out replaces what an earlier run left
+    flown = save_scenario(scenario, out / "scenario.yaml")
+    ids = sorted({u.id for u in scenario.uavs} | {e.join.id for e in scenario.events if e.join})
+    mission = RosMission(Path(flown).resolve(), out.resolve(), policy=args.policy,
+                         uav_ids=tuple(ids))
+    bar = None
+    if not getattr(args, "quiet", False):
+        from tqdm import tqdm
+
+        bar = tqdm(total=scenario.max_steps, unit="step", desc=f"ros {args.policy} "
+                   f"{scenario.name}", file=sys.stderr, dynamic_ncols=True)
+
+    def progress(st: dict) -> None:
+        if bar is not None:
+            bar.update(int(st["step"]) - bar.n)
+            bar.set_postfix(coverage=f"{st['coverage']:.3f}", alive=len(st["alive"]),
+                            missing=len(st["missing"]), refresh=False)
+
+    t0 = time.monotonic()
+    try:
+        with signals_raise(), mission:
+            mission.start()
+            if bar is not None:
+                bar.set_postfix_str(f"domain {mission.domain.id}: starting nodes")
+            mission.wait_done(mission_timeout_s(scenario.max_steps, mission.deadline_s,
+                                                mission.max_retries, mission.step_period_s),
+                              progress)
+            time.sleep(0.5)   # the recorder takes the final state and status
+    except RosMissionError as e:
+        print(f"uav-coverage run --ros: error: {e}", file=sys.stderr)
+        return 1
+    finally:
+        if bar is not None:
+            bar.close()
+    data = summary_from_bag(mission.bag_dir, scenario, args.policy, wall_s=time.monotonic() - t0)
+    data["ros"] = {"domain_id": mission.domain.id, "bag": str(mission.bag_dir),
+                   "logs": str(out / "logs"), **data.get("ros", {})}
+    paths = write_outputs(data, out)
+    print(report_line(data))
+    print(f"bag: {mission.bag_dir}")
+    print("outputs: " + ", ".join(str(p) for p in paths.values()))
+    return 0

@@ -1,0 +1,146 @@
+"""The summary of a mission flown over ROS, from its bag alone (no rclpy).
+
+The bag's ``/swarm/state`` messages give every UAV's cell and the obstacles at every step,
+``/swarm/intents`` what each UAV asked for (and how long it took), ``/swarm/status`` the
+missing UAVs and the round times, ``/uavN/rejection`` the refused moves. They are turned into
+the headless runner's step records, so the same independent ``audit`` counts violations and
+``summary.json`` has the headless fields (plus ``ros``: round times, missing UAVs).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from ..bags.reader import MissionRecord, read_mission
+from ..scenario.model import Scenario
+from ..world.world import World
+from .headless import MissionResult, StepRecord, audit, decision_stats, trajectories
+
+REJECTION_KINDS = {1: "collision", 2: "obstacle", 3: "outside", 4: "too_far", 5: "stale"}
+
+
+def _grid(values, width: int, height: int) -> np.ndarray:
+    return np.asarray(values, dtype=np.uint8).reshape(height, width).astype(bool)
+
+
+def _agents(states) -> dict[int, object]:
+    return {int(a.id): a for a in states.agents}
+
+
+def step_records(record: MissionRecord) -> tuple[list[dict], list[StepRecord], list[dict]]:
+    """``(positions, records, events_log)`` of the recorded mission: positions[i] {uav: cell}
+    of the alive UAVs at the i-th recorded step; one StepRecord per pair of consecutive steps;
+    failures and joins as the world logs them ({step, fail} / {step, join, cell})."""
+    steps = record.steps
+    positions = [{uid: (int(a.x), int(a.y)) for uid, a in _agents(s.states).items() if a.alive}
+                 for s in steps]
+    records: list[StepRecord] = []
+    events: list[dict] = []
+    for i in range(len(steps) - 1):
+        s0, s1 = steps[i], steps[i + 1]
+        a0, a1 = _agents(s0.states), _agents(s1.states)
+        w, h = int(s0.states.width), int(s0.states.height)
+        final: dict[int, object] = {}
+        first_ms: dict[int, float] = {}
+        for rec in s0.intents:        # arrival order: the last attempt wins
+            final[rec.uav_id] = rec
+            if rec.attempt == 0:
+                first_ms.setdefault(rec.uav_id, rec.decision_time_ms)
+        before = positions[i]
+        executed = {uid: (int(a1[uid].x), int(a1[uid].y)) for uid in before if uid in a1}
+        records.append(StepRecord(
+            step=int(s0.step), before=before,
+            radii={uid: int(a0[uid].radius) for uid in before},
+            intents={uid: r.cell for uid, r in final.items() if uid in before},
+            values={uid: r.values for uid, r in final.items() if uid in before},
+            executed=executed, after=positions[i + 1],
+            obstacles_before=_grid(s0.states.obstacles, w, h),
+            obstacles_after=_grid(s1.states.obstacles, w, h),
+            decision_s=sum(first_ms.values()) / 1e3))
+        for uid in sorted(before):
+            if uid in a1 and not a1[uid].alive:
+                events.append({"step": int(s1.step), "fail": uid})
+        for uid in sorted(positions[i + 1]):
+            if uid not in before:
+                events.append({"step": int(s1.step), "join": uid,
+                               "cell": list(positions[i + 1][uid])})
+    return positions, records, events
+
+
+def rejection_counts(bag_dir: Path) -> dict[str, int]:
+    """Rejections in the bag by kind (every ``*/rejection`` topic)."""
+    from rosbags.highlevel import AnyReader
+
+    from ..bags.typestore import mission_typestore
+
+    counts = {k: 0 for k in REJECTION_KINDS.values()}
+    with AnyReader([Path(bag_dir)], default_typestore=mission_typestore()) as reader:
+        conns = [c for c in reader.connections if c.topic.endswith("/rejection")]
+        for conn, _, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            counts[REJECTION_KINDS.get(int(msg.reason), "stale")] += 1
+    return counts
+
+
+def _cells(mask: np.ndarray) -> list[list[int]]:
+    ys, xs = np.nonzero(mask)
+    return [[int(x), int(y)] for x, y in zip(xs, ys)]
+
+
+def summary_from_bag(bag_dir: str | Path, scenario: Scenario, policy: str,
+                     wall_s: float = 0.0, record: Optional[MissionRecord] = None) -> dict:
+    """summary.json's fields (as ``headless.summary`` gives them) for the mission in the bag."""
+    bag_dir = Path(bag_dir)
+    record = read_mission(bag_dir) if record is None else record
+    if not record.steps:
+        raise ValueError(f"the bag {bag_dir} holds no /swarm/state: the mission never started")
+    numbers = [s.step for s in record.steps]
+    gaps = sorted(set(range(numbers[0], numbers[-1] + 1)) - set(numbers))
+    positions, records, events = step_records(record)
+    last = record.steps[-1].states
+    w, h = int(last.width), int(last.height)
+    result = MissionResult(scenario, policy, world=None, records=records, positions=positions,
+                           initial_obstacles=_grid(record.steps[0].states.obstacles, w, h))
+    coverage = [float(c) for c in last.coverage_history]
+    status = record.final_status
+    if status is not None and int(status.step) == int(last.step):
+        steps: Optional[int] = int(status.steps_to_threshold)
+        steps = None if steps < 0 else steps
+        done = bool(status.done)
+    else:
+        tau = np.float32(scenario.threshold)
+        steps = next((t for t, c in enumerate(coverage) if c >= tau), None)
+        done = False
+    obstacles, covered = _grid(last.obstacles, w, h), _grid(last.covered, w, h)
+    static = np.zeros((h, w), dtype=bool)
+    for x, y in scenario.static_obstacles:
+        static[y, x] = True
+    rounds = [float(s.status.round_time_ms) for s in record.steps[1:] if s.status is not None]
+    missing = {str(s.step): [int(u) for u in s.status.missing]
+               for s in record.steps if s.status is not None and len(s.status.missing)}
+    rejected = rejection_counts(bag_dir)
+    return {
+        "scenario": scenario.name, "policy": policy, "seed": scenario.seed,
+        "uavs": len(scenario.uavs), "radii": [u.radius for u in scenario.uavs],
+        "grid": {"width": scenario.width, "height": scenario.height},
+        "threshold": float(scenario.threshold), "max_steps": scenario.max_steps,
+        "on_failure": scenario.on_failure,
+        "steps": steps, "reached": steps is not None, "steps_run": int(last.step),
+        "final_coverage": coverage[-1] if coverage else 0.0, "coverage": coverage,
+        "violations": audit(result),
+        "rejected": {k: v for k, v in rejected.items() if k != "stale"},
+        "lower_bound": World(scenario).lower_bound(),
+        "events_log": events, "wall_time_s": float(wall_s),
+        "decision_time": decision_stats([r.decision_s for r in records]),
+        "trajectories": trajectories(positions, records),
+        "final_map": {"static_obstacles": _cells(static), "obstacles": _cells(obstacles),
+                      "uncovered_free": _cells(~obstacles & ~covered)},
+        "ros": {"done": done, "states": record.counts.get("/swarm/state", 0),
+                "intents": record.counts.get("/swarm/intents", 0),
+                "statuses": record.counts.get("/swarm/status", 0), "state_gaps": gaps,
+                "round_time": decision_stats([r / 1e3 for r in rounds]),
+                "missing": missing, "stale_rejections": rejected["stale"]},
+    }
+

@@ -1,0 +1,19 @@
+# Parameters of the simulator node (`ros2 run uav_coverage_sim sim_node --ros-args
+# --params-file <share>/config/sim.yaml -p scenario:=FILE`). `/**` matches any node name and
+# namespace. Units: s = seconds, cells = grid cells, m = metres; ranges in the node's
+# parameter descriptors (`ros2 param describe /sim_node <name>`).
+/**:
+  ros__parameters:
+    seed: -1                  # [-] -1: the scenario's seed
+    max_steps: -1             # [steps] -1: the scenario's max_steps
+    intent_deadline_s: 1.0    # [s] wait for a round's intents (and for each re-decision)
+    max_retries: 2            # [-] re-decisions asked after a rejection, per round
+    step_period_s: 0.0        # [s] least time between two states; 0: as fast as rounds go
+    publish_markers: true     # [-] /swarm/markers for RViz and Foxglove
+    cell_size_m: 1.0          # [m] edge of one grid cell in the map frame
+    wait_for_subscribers: 0   # [-] /swarm/state subscriptions to wait for; 0: one per UAV
+    wait_for_publishers: 0    # [-] /swarm/intents publishers to wait for; 0: one per UAV
+    start_timeout_s: 30.0     # [s] start anyway after this long
+    start_settle_s: 0.5       # [s] extra wait once they are all matched
+    linger_s: -1.0            # [s] after the mission: exit after this long; -1: keep serving
+    status_file: ""           # [path] JSON progress file for supervisors without ROS; "": none

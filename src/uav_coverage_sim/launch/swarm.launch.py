@@ -1,0 +1,68 @@
+"""Launch a swarm mission: the simulator and one policy node per UAV of a scenario.
+
+    ros2 launch uav_coverage_sim swarm.launch.py scenario:=/path/to/scenario.yaml \
+        [backend:=greedy] [intent_deadline_s:=1.0] [bag:=/path/to/new_bag_folder]
+
+One policy node runs per UAV the scenario names, its joins included (a node whose UAV has
+not joined yet idles), each in its namespace ``/uav<id>``. Parameters come from the packages'
+``config/*.yaml`` (found through the ament index), then the launch arguments. With ``bag``
+set, the recorder records every mission topic there and the simulator waits for it too.
+Needs a full ROS 2 install (``launch``, ``launch_ros``); ``uav-coverage run --ros`` starts the
+same processes without it.
+"""
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def _config(package: str, name: str) -> str:
+    return os.path.join(get_package_share_directory(package), "config", name)
+
+
+def _swarm(context):
+    from uav_coverage_core.scenario.loader import load_scenario
+
+    scenario = LaunchConfiguration("scenario").perform(context)
+    backend = LaunchConfiguration("backend").perform(context)
+    deadline = float(LaunchConfiguration("intent_deadline_s").perform(context))
+    bag = LaunchConfiguration("bag").perform(context)
+    sc = load_scenario(scenario)
+    ids = sorted({u.id for u in sc.uavs} | {e.join.id for e in sc.events if e.join is not None})
+    sim_params = {"scenario": scenario, "intent_deadline_s": deadline,
+                  "wait_for_subscribers": len(ids) + (1 if bag else 0)}
+    actions = [Node(package="uav_coverage_sim", executable="sim_node", name="sim_node",
+                    output="screen", parameters=[_config("uav_coverage_sim", "sim.yaml"),
+                                                 sim_params])]
+    for uid in ids:
+        actions.append(Node(
+            package="uav_policy_node", executable="policy_node", name="policy_node",
+            namespace=f"uav{uid}", output="screen",
+            parameters=[_config("uav_policy_node", "policy.yaml"),
+                        {"uav_id": uid, "backend": backend,
+                         "intent_deadline_s": deadline / 2,
+                         # join once every policy node, the simulator (and recorder) hear it
+                         "wait_for_subscribers": len(ids) + 1 + (1 if bag else 0)}]))
+    if bag:
+        actions.append(Node(package="uav_coverage_sim", executable="recorder_node",
+                            name="recorder_node", output="screen",
+                            parameters=[_config("uav_coverage_sim", "recorder.yaml"),
+                                        {"bag_path": bag}]))
+    return actions
+
+
+def generate_launch_description():
+    return LaunchDescription([
+        DeclareLaunchArgument("scenario", description="scenario YAML file to fly"),
+        DeclareLaunchArgument("backend", default_value="greedy",
+                              description="policy backend of every UAV: greedy, random, onnx, ..."),
+        DeclareLaunchArgument("intent_deadline_s", default_value="1.0",
+                              description="[s] the simulator's intent deadline; the policy "
+                                          "nodes wait half of it for the UAVs ahead"),
+        DeclareLaunchArgument("bag", default_value="",
+                              description="record into this new bag folder; empty: no bag"),
+        OpaqueFunction(function=_swarm),
+    ])

@@ -1,0 +1,364 @@
+"""The swarm simulator node: the world of one scenario, stepped in lockstep rounds.
+
+Each round: publish ``/swarm/state`` for step t, collect one ``Intent`` per alive UAV on
+``/swarm/intents`` until ``intent_deadline_s`` (a UAV without one stays and is reported in
+``/swarm/status.missing``), send a ``Rejection`` to ``/uavN/rejection`` for every intent that
+breaks a rule and wait for its new decision (at most ``max_retries`` times, then it stays),
+then step the world and publish t+1. Failures and joins asked through ``/swarm/fail_uav`` and
+``/swarm/add_uav`` take effect at the next step boundary. When the mission is done the final
+state (empty decision order) and status (done) go out and the node keeps serving until it is
+shut down, or for ``linger_s`` seconds.
+
+Topic names are absolute: the simulator serves the whole swarm. Rules live in the core
+(``World``) and in ``lockstep.Round``; this file only wires them to ROS.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import sys
+import threading
+import time
+from pathlib import Path
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from nav_msgs.msg import OccupancyGrid
+from uav_coverage_msgs.msg import AgentStates, Intent, MissionStatus, Rejection
+from visualization_msgs.msg import MarkerArray
+
+from uav_coverage_core.world.world import World
+
+from . import messages
+from .events import NO_PUB_EVENTS, NO_SUB_EVENTS
+from .intent_cdr import read_intent
+from .lockstep import Round, apply_fail, apply_join, stale_conflict
+from .params import Param, ParamError, declare_all
+from .sim_services import RequestQueue, SimServices
+
+PARAMS = (
+    Param("scenario", "", "path", "scenario YAML file to fly (required)"),
+    Param("seed", -1, "-", "seed for starts and dynamic obstacles; -1: the scenario's",
+          -1, 2**31 - 1),
+    Param("max_steps", -1, "steps", "stop after this many steps; -1: the scenario's", -1, 10**6),
+    Param("intent_deadline_s", 1.0, "s", "how long a round waits for the intents (and each "
+          "re-decision after a rejection) before the UAVs without one stay", 0.01, 60.0),
+    Param("max_retries", 2, "-", "re-decisions asked of a UAV whose intent broke a rule, per "
+          "round; then it stays", 0, 10),
+    Param("step_period_s", 0.0, "s", "least time between two states; 0: as fast as rounds "
+          "complete", 0.0, 60.0),
+    Param("publish_markers", True, "-", "publish /swarm/markers (footprints and paths)"),
+    Param("marker_period_s", 0.2, "s", "least time between two marker arrays (the final step "
+          "is always sent); 0: every step", 0.0, 60.0),
+    Param("cell_size_m", 1.0, "m", "edge of one grid cell in the map frame", 0.01, 1000.0),
+    Param("wait_for_subscribers", 0, "-", "start once /swarm/state has this many matched "
+          "subscriptions; 0: one per UAV flying at step 0", 0, 1000),
+    Param("wait_for_publishers", 0, "-", "and /swarm/intents this many matched publishers; "
+          "0: one per UAV flying at step 0", 0, 1000),
+    Param("start_timeout_s", 30.0, "s", "start anyway after this long without them", 0.0, 600.0),
+    Param("start_settle_s", 0.5, "s", "extra wait once they are matched, so every policy node "
+          "also hears the others", 0.0, 10.0),
+    Param("linger_s", -1.0, "s", "after the mission: exit after this long; -1: serve until "
+          "shut down", -1.0, 3600.0),
+    Param("status_file", "", "path", "if set, a JSON file rewritten every step (step, coverage, "
+          "done, ...) for supervisors without ROS"),
+)
+
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+# Maps are latched (REP-2003): RELIABLE + TRANSIENT_LOCAL, depth 1, so a late joiner gets the
+# latest grid at once.
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# Every UAV publishes on one sequencing topic; a round bursts N intents (and retries).
+INTENTS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+STATUS_FILE_PERIOD_S = 0.1   # [s] the status file is rewritten at most this often (and at the end)
+
+
+def load_world(p: dict) -> World:
+    """The world of parameter ``scenario`` with the ``seed``/``max_steps`` overrides."""
+    from uav_coverage_core.scenario.loader import load_scenario
+
+    path = p["scenario"]
+    if not path:
+        raise ParamError("parameter 'scenario' is required: the path of a scenario YAML file")
+    if not Path(path).is_file():
+        raise ParamError(f"parameter 'scenario': no such file {path}")
+    try:
+        scenario = load_scenario(path)
+    except ValueError as e:
+        raise ParamError(f"parameter 'scenario' ({path}) does not validate: {e}") from None
+    changes = {}
+    if p["seed"] >= 0:
+        changes["seed"] = p["seed"]
+    if p["max_steps"] > 0:
+        changes["max_steps"] = p["max_steps"]
+    return World(dataclasses.replace(scenario, **changes) if changes else scenario)
+
+
+def uav_namespace(uav_id: int) -> str:
+    """The namespace of UAV ``uav_id``'s policy node (its relative topics live under it)."""
+    return f"/uav{uav_id}"
+
+
+class SimNode(Node):
+    def __init__(self, requests: RequestQueue):
+        super().__init__("sim_node")
+        self.p = declare_all(self, PARAMS)
+        self.world = load_world(self.p)
+        self.requests = requests
+        self.finished = False          # main() stops spinning once set (after linger_s)
+        pub = self._publisher
+        self.state_pub = pub(AgentStates, "/swarm/state", RELIABLE)
+        self.status_pub = pub(MissionStatus, "/swarm/status", RELIABLE)
+        self.occ_pub = pub(OccupancyGrid, "/occupancy", LATCHED)
+        self.cov_pub = pub(OccupancyGrid, "/coverage", LATCHED)
+        self.marker_pub = (pub(MarkerArray, "/swarm/markers", RELIABLE)
+                           if self.p["publish_markers"] else None)
+        self.reject_pubs: dict[int, object] = {}
+        joins = {e.join.id for e in self.world.scenario.events if e.join is not None}
+        for uid in sorted(set(self.world.uavs) | joins):   # up front, so recorders find them
+            self._rejection_pub(uid)
+        # raw: only step, id, cell and attempt are read (intent_cdr), not every candidate's value
+        self.intent_sub = self.create_subscription(Intent, "/swarm/intents", self._on_intent,
+                                                   INTENTS, raw=True,
+                                                   event_callbacks=NO_SUB_EVENTS)
+        self.round: Round | None = None
+        self.last_obstacles = None
+        self.last_state_t = None       # perf_counter [s] when the last state went out
+        self.round_time_ms = 0.0
+        self.prev_missing: set[int] = set()
+        self.prev_rejected: set[int] = set()
+        self.deadline = self.create_timer(self.p["intent_deadline_s"], self._on_deadline)
+        self.deadline.cancel()
+        self.once = None               # one-shot timer (step period, linger)
+        self.last_markers_t = float("-inf")   # perf_counter [s] of the last marker array
+        self.last_status_write_t = float("-inf")
+        self.start_wait_t = time.monotonic()
+        self.ready_t = None
+        self.start_timer = self.create_timer(0.05, self._on_start_check)
+        self.get_logger().info(
+            f"scenario {self.world.scenario.name}: {self.world.width}x{self.world.height}, "
+            f"UAVs {self.world.alive_ids()}, seed {self.world.scenario.seed}, tau "
+            f"{self.world.threshold:g}, deadline {self.p['intent_deadline_s']:g} s")
+
+    # ------------------------------------------------------------------ start
+    def _publisher(self, msg_type, topic: str, qos):
+        return self.create_publisher(msg_type, topic, qos, event_callbacks=NO_PUB_EVENTS)
+
+    def _rejection_pub(self, uid: int):
+        if uid not in self.reject_pubs:
+            self.reject_pubs[uid] = self._publisher(Rejection, f"{uav_namespace(uid)}/rejection",
+                                                    RELIABLE)
+        return self.reject_pubs[uid]
+
+    def _on_start_check(self) -> None:
+        n_alive = len(self.world.alive_ids())
+        need_sub = self.p["wait_for_subscribers"] or n_alive
+        need_pub = self.p["wait_for_publishers"] or n_alive
+        n_sub = self.state_pub.get_subscription_count()
+        n_pub = self.intent_sub.get_publisher_count()
+        now = time.monotonic()
+        matched = n_sub >= need_sub and n_pub >= need_pub
+        if matched and self.ready_t is None:
+            self.ready_t = now
+        timed_out = now - self.start_wait_t >= self.p["start_timeout_s"]
+        settled = self.ready_t is not None and now - self.ready_t >= self.p["start_settle_s"]
+        if not (timed_out or settled):
+            return
+        if timed_out and not matched:
+            self.get_logger().warning(
+                f"starting without every policy node: {n_sub}/{need_sub} state subscribers, "
+                f"{n_pub}/{need_pub} intent publishers after {self.p['start_timeout_s']:g} s")
+        self.start_timer.cancel()
+        self.destroy_timer(self.start_timer)
+        self._begin_round()
+
+    # ------------------------------------------------------------ the rounds
+    def _begin_round(self) -> None:
+        w = self.world
+        stamp = self.get_clock().now().to_msg()
+        done = w.done
+        self.state_pub.publish(messages.agent_states(w, stamp, deciding=not done))
+        now = time.perf_counter()
+        if self.last_state_t is not None:
+            self.round_time_ms = (now - self.last_state_t) * 1e3
+        self.last_state_t = now
+        if not done:
+            self.round = Round(w, self.p["max_retries"])
+            self.deadline.reset()
+        status = messages.mission_status(w, stamp, self.prev_missing, self.prev_rejected,
+                                         self.round_time_ms)
+        self.status_pub.publish(status)
+        if self.last_obstacles is None or (self.last_obstacles != w.obstacles).any():
+            self.occ_pub.publish(messages.occupancy_grid(w, stamp, self.p["cell_size_m"]))
+            self.last_obstacles = w.obstacles.copy()
+        self.cov_pub.publish(messages.coverage_grid(w, stamp, self.p["cell_size_m"]))
+        if self.marker_pub is not None and (
+                done or now - self.last_markers_t >= self.p["marker_period_s"]):
+            self.marker_pub.publish(messages.markers(w, stamp, self.p["cell_size_m"]))
+            self.last_markers_t = now
+        if done or now - self.last_status_write_t >= STATUS_FILE_PERIOD_S:
+            self._write_status(status)
+            self.last_status_write_t = now
+        if done:
+            self._finish()
+
+    def _on_intent(self, data: bytes) -> None:
+        r = self.round
+        if r is None or r.phase == "closed":
+            return
+        try:
+            k = read_intent(data)
+        except ValueError as e:
+            self.get_logger().warning(f"/swarm/intents: {e}", throttle_duration_sec=5.0)
+            return
+        verdict = r.offer(k.uav_id, k.step, (k.x, k.y), k.attempt)
+        if verdict == "stale":
+            self._send_rejection(stale_conflict(k.uav_id, k.step, (k.x, k.y), k.attempt, r.step),
+                                 k.step)
+        elif verdict != "accepted":
+            self.get_logger().debug(f"intent of UAV {k.uav_id} for step {k.step} {verdict}")
+        if r.complete:
+            self._close_phase()
+
+    def _on_deadline(self) -> None:
+        self.deadline.cancel()
+        r = self.round
+        if r is None or r.phase == "closed":
+            return
+        late = r.expire()
+        if late:
+            self.get_logger().warning(f"step {r.step}: no {r.phase} intent from UAV(s) {late} "
+                                      f"within {self.p['intent_deadline_s']:g} s; they stay")
+        self._close_phase()
+
+    def _close_phase(self) -> None:
+        r = self.round
+        self.deadline.cancel()
+        conflicts = r.next_phase(self.world)
+        if conflicts:
+            for c in conflicts:
+                self._send_rejection(c, r.step)
+            self.deadline.reset()
+            return
+        self.world.apply(r.moves())
+        self.prev_missing, self.prev_rejected = set(r.missing), set(r.rejected)
+        self.round = None
+        if not self.world.done:
+            self._serve_requests()
+        else:
+            self.requests.close(f"the mission is over at step {self.world.step}")
+        wait = self.p["step_period_s"] - (time.perf_counter() - self.last_state_t)
+        if self.p["step_period_s"] > 0 and wait > 0:
+            self._one_shot(wait, self._begin_round)
+        else:
+            self._begin_round()
+
+    def _send_rejection(self, conflict, step: int) -> None:
+        msg = messages.rejection(conflict, step, self.world.width, self.get_clock().now().to_msg())
+        self._rejection_pub(conflict.uav_id).publish(msg)
+        self.get_logger().info(f"rejected: {conflict.detail}")
+
+    def _serve_requests(self) -> None:
+        """Apply the queued service requests at this step boundary (``world.step`` = t+1)."""
+        for p in self.requests.drain():
+            q = p.request
+            if p.kind == "fail":
+                result = apply_fail(self.world, int(q.uav_id))
+            else:
+                start = (int(q.x), int(q.y)) if q.has_start else None
+                result = apply_join(self.world, int(q.uav_id), int(q.radius), start)
+                if result["success"]:
+                    self._rejection_pub(int(q.uav_id))
+            self.get_logger().info(result["message"])
+            p.resolve(**result)
+
+    # ------------------------------------------------------------- the end
+    def _finish(self) -> None:
+        w = self.world
+        self.requests.close(f"the mission is over at step {w.step}")
+        t = w.steps_to_threshold()
+        self.get_logger().info(
+            f"mission done at step {w.step}: coverage {w.coverage_history[-1]:.4f}, "
+            + (f"tau reached at step {t}" if t is not None else "tau not reached"))
+        if self.p["linger_s"] >= 0:
+            self._one_shot(self.p["linger_s"], self._stop)
+
+    def _stop(self) -> None:
+        self.finished = True
+
+    def _one_shot(self, delay_s: float, callback) -> None:
+        if self.once is not None:
+            self.destroy_timer(self.once)
+
+        def fire():
+            self.destroy_timer(self.once)
+            self.once = None
+            callback()
+
+        self.once = self.create_timer(max(delay_s, 1e-4), fire)
+
+    def _write_status(self, s: MissionStatus) -> None:
+        path = self.p["status_file"]
+        if not path:
+            return
+        data = {"step": s.step, "coverage": s.coverage, "threshold": s.threshold,
+                "reached": s.reached, "done": s.done, "steps_to_threshold": s.steps_to_threshold,
+                "alive": list(s.alive), "missing": list(s.missing), "rejected": list(s.rejected),
+                "round_time_ms": s.round_time_ms}
+        tmp = f"{path}.tmp"
+        with open(tmp, "w") as f:
+            json.dump(data, f)
+        os.replace(tmp, path)
+
+
+def _spin_quietly(executor) -> None:
+    """The services thread: spin until the executor or the context shuts down."""
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    log = rclpy.logging.get_logger("sim_node")
+    requests = RequestQueue()
+    node = services = None
+    executor = SingleThreadedExecutor()
+    svc_executor = SingleThreadedExecutor()
+    svc_thread = None
+    code = 0
+    try:
+        node = SimNode(requests)
+        services = SimServices(requests, wait_s=max(30.0, 3 * node.p["intent_deadline_s"]))
+        svc_executor.add_node(services)
+        svc_thread = threading.Thread(target=_spin_quietly, args=(svc_executor,),
+                                      name="sim_services", daemon=True)
+        svc_thread.start()
+        executor.add_node(node)
+        while rclpy.ok() and not node.finished:
+            executor.spin_once(timeout_sec=0.5)
+    except ParamError as e:
+        log.error(str(e))
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        requests.close("the simulator is shutting down")
+        svc_executor.shutdown(timeout_sec=1.0)
+        if svc_thread is not None:
+            svc_thread.join(timeout=2.0)
+        for n in (services, node):
+            if n is not None:
+                n.destroy_node()
+        rclpy.try_shutdown()
+    if code:
+        sys.exit(code)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,12 @@
+# Parameters of every policy node (`ros2 run uav_policy_node policy_node --ros-args
+# -r __ns:=/uav0 --params-file <share>/config/policy.yaml -p uav_id:=0`). `/**` matches every
+# namespace, so one file serves the whole swarm; uav_id comes per node.
+/**:
+  ros__parameters:
+    backend: greedy           # [-] greedy, random, ... (planners.registry), onnx (student)
+    model_path: ""            # [path] model file of a learned backend
+    ort_threads: 1            # [threads] ONNX Runtime intra-op threads (spinning off)
+    intent_deadline_s: 0.5    # [s] wait for the UAVs ahead; below the simulator's deadline
+    seed: 0                   # [-] seed of seeded backends
+    wait_for_subscribers: 0   # [-] /swarm/intents subscriptions to wait for before joining
+    start_timeout_s: 30.0     # [s] join anyway after this long

@@ -1,0 +1,137 @@
+"""Intent chaining for one UAV, ROS-free (the paper's footnote 1).
+
+At step t the UAVs decide in the state's ``decision_order``. The first decides at once; the
+k-th decides once it holds the intents of the k-1 before it for step t, or once
+``deadline_s`` has passed since the state arrived, with what it has. The cells claimed by the
+intents it holds are never picked (``planners.base.decide_one``). After a rejection it decides
+again with the rejection's blocked cells excluded. The node feeds this class messages and a
+clock and publishes what it returns.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Optional
+
+from uav_coverage_core.planners.base import Decision, Planner, decide_one
+from uav_coverage_core.world.grid import Cell
+from uav_coverage_core.world.msg_codec import snapshot_from_states
+from uav_coverage_core.world.snapshot import Snapshot
+
+KEEP_STEPS = 3   # intents are kept for this many steps back (they may arrive before the state)
+
+
+@dataclass(frozen=True)
+class Choice:
+    """What to publish: the decision for ``step``, its attempt and the backend's time [ms]."""
+
+    step: int
+    attempt: int
+    decision: Decision
+    decision_time_ms: float
+
+
+class IntentChain:
+    """The chaining state of UAV ``uav_id`` deciding with ``planner``."""
+
+    def __init__(self, uav_id: int, planner: Planner, deadline_s: float):
+        self.uav_id = uav_id
+        self.planner = planner
+        self.deadline_s = deadline_s
+        self.msg = None                    # the AgentStates of the step being decided
+        self.step: Optional[int] = None    # its step (None: not flying)
+        self.order: tuple[int, ...] = ()   # its decision order
+        self._snap: Optional[Snapshot] = None
+        self.state_t = 0.0                 # monotonic [s] when the state arrived
+        self.waiting = False               # a state is in and this UAV has not decided yet
+        self.before: tuple[int, ...] = ()  # UAVs ahead of it in the order of this step
+        self.attempt = 0
+        self.intents: dict[int, dict[int, tuple[Cell, int]]] = {}  # step -> uav -> (cell, attempt)
+
+    # ----------------------------------------------------------------- input
+    def on_state(self, msg, now: Optional[float] = None) -> Optional[Choice]:
+        """A new AgentStates. Returns a Choice to publish when this UAV can decide at once."""
+        order = [int(u) for u in msg.decision_order]
+        step = int(msg.step)
+        self._prune(step)
+        if self.uav_id not in order:
+            self.msg, self.step, self._snap = None, None, None   # not flying, or mission over
+            self.waiting = False
+            return None
+        self.msg, self.step, self.order, self._snap = msg, step, tuple(order), None
+        self.state_t = time.monotonic() if now is None else now
+        self.before = tuple(order[:order.index(self.uav_id)])
+        self.attempt = 0
+        self.waiting = True
+        return self._maybe_decide(self.state_t)
+
+    def on_intent(self, step: int, uav_id: int, cell: Cell, attempt: int,
+                  now: Optional[float] = None) -> Optional[Choice]:
+        """An intent heard on the sequencing topic (its own ones included)."""
+        if uav_id == self.uav_id:
+            return None
+        per_step = self.intents.setdefault(int(step), {})
+        known = per_step.get(uav_id)
+        if known is None or attempt >= known[1]:
+            per_step[uav_id] = ((int(cell[0]), int(cell[1])), int(attempt))
+        if step == self.step:
+            return self._maybe_decide(time.monotonic() if now is None else now)
+        return None
+
+    def on_deadline(self, now: Optional[float] = None) -> Optional[Choice]:
+        """Called by the node's timer: decide if the wait for the UAVs ahead is over."""
+        return self._maybe_decide(time.monotonic() if now is None else now)
+
+    def on_rejection(self, step: int, attempt: int, blocked: list[Cell]) -> Optional[Choice]:
+        """The simulator refused this UAV's intent ``attempt`` for ``step``: decide again
+        without ``blocked``. Rejections for another step or an older attempt are ignored."""
+        if self.step is None or step != self.step or self.waiting or attempt != self.attempt:
+            return None
+        self.attempt = attempt + 1
+        return self._decide(extra_blocked=blocked)
+
+    # ------------------------------------------------------------- deciding
+    @property
+    def snap(self) -> Optional[Snapshot]:
+        """The Snapshot of the current state, built when first needed (a UAV late in the order
+        does not spend the time while the ones ahead decide)."""
+        if self._snap is None and self.msg is not None:
+            self._snap = snapshot_from_states(self.msg)
+        return self._snap
+
+    @property
+    def pending(self) -> tuple[int, ...]:
+        """The UAVs ahead whose intent for this step has not come yet."""
+        if self.step is None:
+            return ()
+        have = self.intents.get(self.step, {})
+        return tuple(u for u in self.before if u not in have)
+
+    def time_left(self, now: Optional[float] = None) -> float:
+        """Seconds [s] until the wait for the UAVs ahead is over (<= 0: over)."""
+        now = time.monotonic() if now is None else now
+        return self.state_t + self.deadline_s - now
+
+    def _maybe_decide(self, now: float) -> Optional[Choice]:
+        if not self.waiting:
+            return None
+        if self.pending and self.time_left(now) > 0:
+            return None
+        return self._decide()
+
+    def claimed(self) -> dict[int, Cell]:
+        """The cells claimed at this step by the other UAVs' intents, in decision order (the
+        UAVs ahead, and any behind that decided already after a missed deadline)."""
+        have = self.intents.get(self.step, {})
+        return {u: have[u][0] for u in self.order if u in have and u != self.uav_id}
+
+    def _decide(self, extra_blocked=()) -> Choice:
+        self.waiting = False
+        t0 = time.perf_counter()
+        decision = decide_one(self.planner, self.snap, self.uav_id, self.claimed(), extra_blocked)
+        ms = (time.perf_counter() - t0) * 1e3
+        return Choice(self.step, self.attempt, decision, ms)
+
+    def _prune(self, step: int) -> None:
+        for s in [s for s in self.intents if s < step - KEEP_STEPS or s > step + KEEP_STEPS]:
+            del self.intents[s]

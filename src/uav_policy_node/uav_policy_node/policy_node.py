@@ -1,0 +1,186 @@
+"""One UAV's policy node: decides its UAV's move every step, chained with the other UAVs.
+
+Runs in its UAV's namespace (``-r __ns:=/uav3``); its own topic ``rejection`` is relative, so
+it resolves to ``/uav3/rejection``. The swarm-wide bus is absolute on purpose: every UAV must
+hear the same ``/swarm/state`` and share one sequencing topic ``/swarm/intents``, whatever its
+namespace. On a state for step t it decides at once if it is first in the decision order, else
+once the intents of the UAVs ahead of it for t are in or ``intent_deadline_s`` has passed
+since the state arrived (``chain.IntentChain``), and publishes its ``Intent`` with the values
+of every candidate. On a ``Rejection`` of its current attempt it decides again without the
+blocked cells.
+"""
+from __future__ import annotations
+
+import math
+import statistics
+import sys
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from uav_coverage_msgs.msg import ActionValue, AgentStates, Intent, Rejection
+
+from uav_coverage_core.planners.registry import planner_names
+from uav_coverage_core.world.grid import index_cell
+from uav_coverage_sim.events import NO_PUB_EVENTS, NO_SUB_EVENTS
+from uav_coverage_sim.intent_cdr import read_intent
+from uav_coverage_sim.params import Param, ParamError, declare_all
+
+from .backend import make_backend
+from .chain import Choice, IntentChain
+
+PARAMS = (
+    Param("uav_id", -1, "-", "the id of the UAV this node flies (required)", -1, 2**31 - 1),
+    Param("backend", "greedy", "-", "who decides: a core planner name ("
+          + ", ".join(planner_names()) + ") or a registered backend such as onnx"),
+    Param("model_path", "", "path", "model file of a learned backend (onnx); empty otherwise"),
+    Param("ort_threads", 1, "threads", "ONNX Runtime intra-op threads (spinning off)", 1, 64),
+    Param("intent_deadline_s", 0.5, "s", "longest wait for the intents of the UAVs ahead in "
+          "the order, from the state's arrival; keep it below the simulator's deadline",
+          0.001, 60.0),
+    Param("seed", 0, "-", "seed of seeded backends (random)", 0, 2**31 - 1),
+    Param("wait_for_subscribers", 0, "-", "subscribe to /swarm/state only once /swarm/intents "
+          "has this many matched subscriptions (this node's own included), so the simulator, "
+          "which waits for the state subscriptions, starts no round before every node hears "
+          "this UAV's intents; 0: at once", 0, 1000),
+    Param("start_timeout_s", 30.0, "s", "subscribe anyway after this long", 0.0, 600.0),
+)
+
+# The latest state is all that matters: depth 1 drops a stale one if a newer is already in.
+STATE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+INTENT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+REJECT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+STALE = Rejection.STALE
+LOG_EVERY = 50   # decisions between two info lines with the median decision time
+
+
+class PolicyNode(Node):
+    def __init__(self):
+        super().__init__("policy_node")
+        self.p = declare_all(self, PARAMS)
+        if self.p["uav_id"] < 0:
+            raise ParamError("parameter 'uav_id' is required: the id of the UAV (>= 0)")
+        try:
+            planner = make_backend(self.p["backend"], model_path=self.p["model_path"],
+                                   ort_threads=self.p["ort_threads"], seed=self.p["seed"])
+        except ValueError as e:
+            raise ParamError(str(e)) from None
+        self.uav_id = self.p["uav_id"]
+        self.chain = IntentChain(self.uav_id, planner, self.p["intent_deadline_s"])
+        self.times_ms: list[float] = []
+        self.intent_pub = self.create_publisher(Intent, "/swarm/intents", INTENT_QOS,
+                                                event_callbacks=NO_PUB_EVENTS)
+        # raw: only step, id, cell and attempt are read (intent_cdr), not every candidate's value
+        self.create_subscription(Intent, "/swarm/intents", self._on_intent, INTENT_QOS, raw=True,
+                                 event_callbacks=NO_SUB_EVENTS)
+        self.create_subscription(Rejection, "rejection", self._on_rejection, REJECT_QOS,
+                                 event_callbacks=NO_SUB_EVENTS)
+        self.timer = self.create_timer(self.p["intent_deadline_s"], self._on_deadline)
+        self.timer.cancel()
+        self.state_sub = None
+        self.gate_t = time.monotonic()
+        self.gate = self.create_timer(0.05, self._on_gate)
+        self.get_logger().info(f"UAV {self.uav_id}: backend {self.p['backend']}, chain wait "
+                               f"{self.p['intent_deadline_s']:g} s")
+
+    def _on_gate(self) -> None:
+        """Subscribe to the states once the intents reach everyone (``wait_for_subscribers``)."""
+        n = self.intent_pub.get_subscription_count()
+        late = time.monotonic() - self.gate_t >= self.p["start_timeout_s"]
+        if n < self.p["wait_for_subscribers"] and not late:
+            return
+        if n < self.p["wait_for_subscribers"]:
+            self.get_logger().warning(f"/swarm/intents has {n} of "
+                                      f"{self.p['wait_for_subscribers']} subscriptions after "
+                                      f"{self.p['start_timeout_s']:g} s; joining anyway")
+        self.gate.cancel()
+        self.destroy_timer(self.gate)
+        self.state_sub = self.create_subscription(AgentStates, "/swarm/state", self._on_state,
+                                                  STATE_QOS, event_callbacks=NO_SUB_EVENTS)
+
+    def _on_state(self, msg: AgentStates) -> None:
+        choice = self.chain.on_state(msg)
+        if self.chain.waiting:
+            self.timer.reset()
+        self._publish(choice)
+
+    def _on_intent(self, data: bytes) -> None:
+        try:
+            k = read_intent(data)
+        except ValueError as e:
+            self.get_logger().warning(f"/swarm/intents: {e}", throttle_duration_sec=5.0)
+            return
+        self._publish(self.chain.on_intent(k.step, k.uav_id, (k.x, k.y), k.attempt))
+
+    def _on_deadline(self) -> None:
+        self.timer.cancel()
+        if self.chain.waiting:
+            self.get_logger().warning(
+                f"step {self.chain.step}: no intent from UAV(s) {list(self.chain.pending)} "
+                f"within {self.p['intent_deadline_s']:g} s; deciding without them")
+            self._publish(self.chain.on_deadline(now=float("inf")))
+
+    def _on_rejection(self, msg: Rejection) -> None:
+        if msg.reason == STALE:
+            self.get_logger().debug(f"stale: {msg.detail}")
+            return
+        width = int(self.chain.msg.width) if self.chain.msg is not None else 1
+        blocked = [index_cell(int(i), width) for i in msg.blocked]
+        choice = self.chain.on_rejection(int(msg.step), int(msg.attempt), blocked)
+        if choice is not None:
+            self.get_logger().info(f"rejected ({msg.detail}); deciding again, attempt "
+                                   f"{choice.attempt}")
+        self._publish(choice)
+
+    def _publish(self, choice: Choice | None) -> None:
+        if choice is None:
+            return
+        self.timer.cancel()
+        d = choice.decision
+        msg = Intent()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = "map"
+        msg.step = choice.step
+        msg.uav_id = self.uav_id
+        msg.x, msg.y = int(d.cell[0]), int(d.cell[1])
+        msg.attempt = min(choice.attempt, 255)
+        msg.source = d.values.source
+        msg.decision_time_ms = float(choice.decision_time_ms)
+        msg.values = [ActionValue(x=int(c[0]), y=int(c[1]),
+                                  score=float(s) if math.isfinite(s) else 0.0, reason=str(r))
+                      for c, s, r in zip(d.values.cells, d.values.scores, d.values.reasons)]
+        self.intent_pub.publish(msg)
+        self.times_ms.append(choice.decision_time_ms)
+        self.get_logger().debug(f"step {choice.step} attempt {choice.attempt}: -> "
+                                f"{d.cell} in {choice.decision_time_ms:.2f} ms")
+        if len(self.times_ms) % LOG_EVERY == 1:
+            self.get_logger().info(
+                f"step {choice.step}: decision {choice.decision_time_ms:.2f} ms (median "
+                f"{statistics.median(self.times_ms[-LOG_EVERY:]):.2f} ms over the last "
+                f"{min(len(self.times_ms), LOG_EVERY)})")
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = PolicyNode()
+        rclpy.spin(node)
+    except ParamError as e:
+        rclpy.logging.get_logger("policy_node").error(str(e))
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    if code:
+        sys.exit(code)
+
+
+if __name__ == "__main__":
+    main()
