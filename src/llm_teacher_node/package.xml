@@ -3,7 +3,7 @@
 <package format="3">
   <name>llm_teacher_node</name>
   <version>0.1.0</version>
-  <description>The LLM teacher node: asks a language model (Gemini or an OpenAI-compatible server) to value each UAV's candidate moves.</description>
+  <description>The LLM teacher node: asks a language model (Gemini or an OpenAI-compatible server) or the built-in expert to value each UAV's candidate moves, in the policy nodes' place in the intent chain, and records the mission into a bag.</description>
   <maintainer email="maintainers@uav-coverage.dev">UAV coverage maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -11,6 +11,8 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>uav_coverage_msgs</exec_depend>
   <exec_depend>uav_coverage_core</exec_depend>
+  <exec_depend>uav_coverage_sim</exec_depend>
+  <exec_depend>uav_policy_node</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -79,21 +79,19 @@ def installed_packages(root: Path) -> list[str]:
         if marker.is_file():
             text = marker.read_text().strip()
             deps[prefix.name] = {d for d in text.split(os.pathsep) if d}
+    # colcon's own order (install/_local_setup_util_sh.py order_packages): repeatedly take
+    # the alphabetically first package whose dependencies are all taken
+    remaining = {name: {d for d in ds if d in deps} for name, ds in deps.items()}
     ordered: list[str] = []
-    done: set[str] = set()
-
-    def visit(name: str, trail: tuple[str, ...]) -> None:
-        if name in done or name not in deps:
-            return
-        if name in trail:
-            raise WorkspaceError("dependency cycle in install/: " + " -> ".join(trail + (name,)))
-        for dep in sorted(deps[name]):
-            visit(dep, trail + (name,))
-        done.add(name)
-        ordered.append(name)
-
-    for name in sorted(deps):
-        visit(name, ())
+    while remaining:
+        ready = sorted(name for name, ds in remaining.items() if not ds)
+        if not ready:
+            raise WorkspaceError("dependency cycle in install/ between: "
+                                 + ", ".join(sorted(remaining)))
+        ordered.append(ready[0])
+        del remaining[ready[0]]
+        for ds in remaining.values():
+            ds.discard(ordered[-1])
     return ordered
 
 

@@ -26,7 +26,21 @@ mission through the ROS 2 nodes.
 examples:
   uav-coverage run --scenario scenarios/example.yaml --policy greedy --out runs/greedy
   uav-coverage run --scenario scenarios/example.yaml --policy random --seed 3 --out runs/r3
+  uav-coverage run --scenario scenarios/example.yaml --policy expert --out runs/expert
+  uav-coverage run --scenario scenarios/example.yaml --policy llm --llm-backend expert --out runs/t
+  GEMINI_API_KEY=... uav-coverage run --scenario scenarios/example.yaml --policy llm \
+      --llm-backend gemini --llm-cache ~/.cache/uav-teacher --out runs/gemini
+
+--policy llm flies a mission taught live: every UAV's moves are scored by the teacher
+(--llm-backend gemini: Google's API, key in GEMINI_API_KEY or GOOGLE_API_KEY; openai: any
+OpenAI-compatible server at --llm-base-url; expert: the built-in expert answering the same
+prompts, no network). Besides the outputs above it writes bag/ (the mission as a rosbag2 bag:
+states, intents with every candidate's value and reason, status), teacher_traces.jsonl (one
+line per decision: tries, errors, tokens, dollars, seconds) and a "teacher" section of
+summary.json with the mission's sums. --policy expert runs the built-in expert directly.
 """
+
+LLM_POLICY = "llm"
 
 
 def _non_negative(text: str) -> int:
@@ -49,8 +63,10 @@ def _positive(text: str) -> int:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", required=True, metavar="FILE",
                         help="scenario YAML file (grid, obstacles, UAVs, events, threshold)")
-    parser.add_argument("--policy", default="greedy", choices=planner_names(),
-                        help="who decides the moves (default: %(default)s)")
+    parser.add_argument("--policy", default="greedy",
+                        choices=sorted(set(planner_names()) | {LLM_POLICY}),
+                        help="who decides the moves (default: %(default)s); llm: the live "
+                             "teacher (see --llm-backend)")
     parser.add_argument("--out", required=True, metavar="DIR",
                         help="output folder, created if missing; existing files are replaced")
     parser.add_argument("--seed", type=_non_negative, metavar="N",
@@ -62,6 +78,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ros", action="store_true",
                         help="fly on ROS 2 (simulator and policy nodes) instead of headless")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    from ..teacher.factory import TEACHER_BACKENDS
+
+    llm = parser.add_argument_group("the live teacher (--policy llm)")
+    llm.add_argument("--llm-backend", choices=TEACHER_BACKENDS, default=None,
+                     help="who teaches: gemini (default), openai (an OpenAI-compatible "
+                          "server) or expert (built in, no network)")
+    llm.add_argument("--llm-model", metavar="NAME", default=None,
+                     help="model name (gemini: default gemini-2.5-flash; openai: required, "
+                          "the name the server serves)")
+    llm.add_argument("--llm-base-url", metavar="URL", default=None,
+                     help="server URL (gemini: default Google's or $GOOGLE_GEMINI_BASE_URL; "
+                          "openai: e.g. http://localhost:8000/v1 or $OPENAI_BASE_URL)")
+    llm.add_argument("--llm-cache", metavar="DIR", default=None,
+                     help="answer identical prompts from this on-disk cache (a rerun costs "
+                          "nothing)")
 
 
 def load(args: argparse.Namespace):
@@ -96,10 +127,77 @@ def _out_dir(text: str) -> Path:
     return out
 
 
+def make_llm_teacher(args: argparse.Namespace):
+    """The ``LLMPlanner`` of ``--policy llm`` (None for another policy); CliError, naming the
+    flag or variable to set, when it cannot be made."""
+    given = [f for f in ("llm_backend", "llm_model", "llm_base_url", "llm_cache")
+             if getattr(args, f, None) is not None]
+    if args.policy != LLM_POLICY:
+        if given:
+            raise CliError(f"--{given[0].replace('_', '-')} is for --policy llm only "
+                           f"(the policy is {args.policy})")
+        return None
+    from ..teacher.backends import BackendError
+    from ..teacher.factory import make_teacher
+
+    backend = args.llm_backend or "gemini"
+    if backend == "expert" and args.llm_cache:
+        raise CliError("--llm-cache is for the gemini and openai backends (the expert's "
+                       "answers depend on the whole mission and are never cached)")
+    try:
+        return make_teacher(backend, model=args.llm_model or "",
+                            base_url=args.llm_base_url or "", cache_dir=args.llm_cache)
+    except BackendError as e:
+        raise CliError(f"--llm-backend {backend}: {e.message}") from None
+    except ValueError as e:
+        raise CliError(f"--llm-backend {backend}: {e}") from None
+
+
+class _TeacherRecording:
+    """A headless mission taught live, recorded as the teacher node records it: ``bag/``
+    (``runner.collect.EpisodeRecorder``) and ``teacher_traces.jsonl``."""
+
+    def __init__(self, out: Path, planner, scenario):
+        self.out, self.planner, self.scenario = out, planner, scenario
+        self.paths: dict[str, Path] = {}
+
+    def run(self, run_mission, progress):
+        import json
+        import shutil
+
+        from ..bags.writer import MissionBagWriter
+        from ..runner.collect import EpisodeRecorder, TimedPlanner
+        from ..teacher.factory import write_traces
+
+        bag_dir = self.out / "bag"
+        if bag_dir.is_dir() and ((bag_dir / "metadata.yaml").exists()
+                                 or any(bag_dir.glob("*.mcap"))):
+            shutil.rmtree(bag_dir)         # --out replaces the bag an earlier run left
+        timer = TimedPlanner(self.planner)
+        custom = {"teacher": json.dumps(self.planner.backend.describe()),
+                  "scenario": json.dumps(self.scenario.to_dict(), separators=(",", ":"))}
+        with MissionBagWriter(bag_dir, custom_data=custom) as bag:
+            rec = EpisodeRecorder(bag, timer)
+            result = run_mission(self.scenario, timer, progress=progress,
+                                 on_decide=rec.on_decide)
+            rec.finish(result.world)
+            bag.set_custom_data("teacher_costs", json.dumps(self.report()))
+        self.paths["bag"] = bag_dir
+        self.paths["traces"] = write_traces(self.planner, self.out / "teacher_traces.jsonl")
+        return result
+
+    def report(self) -> dict:
+        from ..teacher.factory import teacher_report
+        return teacher_report(self.planner)
+
+
 def handle(args: argparse.Namespace) -> int:
     scenario = load(args)
     if args.ros:
+        if args.policy == LLM_POLICY:
+            make_llm_teacher(args)   # the same clear errors (key, model, URL) before any node
         try:
+            from ..runner import ros_mission
             from ..runner.ros_mission import run_ros_mission
         except ModuleNotFoundError as e:
             if e.name == "uav_coverage_core.runner.ros_mission":
@@ -108,6 +206,11 @@ def handle(args: argparse.Namespace) -> int:
                                ) from None
             raise CliError(f"--ros cannot start: missing module {e.name!r} "
                            "(is the ROS environment installed? try `make setup`)") from None
+        if args.policy == LLM_POLICY and not getattr(ros_mission, "SUPPORTS_TEACHER", False):
+            raise CliError("--ros --policy llm needs the teacher node in the ROS mission "
+                           "runner, which this build does not have: fly it headless (no "
+                           "--ros), or run `ros2 run llm_teacher_node teacher_node` beside "
+                           "the simulator")
         _out_dir(args.out)
         args.loaded_scenario = scenario  # validated, with --seed / --max-steps applied
         status = run_ros_mission(args)
@@ -117,10 +220,12 @@ def handle(args: argparse.Namespace) -> int:
     from ..planners.registry import make_planner
     from ..runner.headless import run_mission, summary, write_outputs
 
+    teacher = make_llm_teacher(args)
     try:
-        planner = make_planner(args.policy)
+        planner = teacher if teacher is not None else make_planner(args.policy)
     except ValueError as e:
         raise CliError(str(e)) from None
+    recorder = _TeacherRecording(out, planner, scenario) if teacher is not None else None
     bar = None
     progress = None
     if not args.quiet:
@@ -133,13 +238,26 @@ def handle(args: argparse.Namespace) -> int:
             bar.update(step - bar.n)
             bar.set_postfix(coverage=f"{coverage:.3f}", refresh=False)
     try:
-        result = run_mission(scenario, planner, progress=progress)
+        if recorder is None:
+            result = run_mission(scenario, planner, progress=progress)
+        else:
+            result = recorder.run(run_mission, progress)
     finally:
         if bar is not None:
             bar.close()
     data = summary(result)
+    if recorder is not None:
+        data["teacher"] = recorder.report()
     paths = write_outputs(data, out)
+    if recorder is not None:
+        paths.update(recorder.paths)
     print(report_line(data))
+    if recorder is not None:
+        t = data["teacher"]
+        print(f"teacher {t['backend'].get('backend')} ({t['backend'].get('model')}): "
+              f"{t['calls']} calls ({t['cache_hits']} cached), {t['input_tokens']} input + "
+              f"{t['output_tokens']} output tokens, ${t['dollars']:.4f}, {t['seconds']:.1f} s; "
+              f"{t['fallbacks']} fallbacks, {t['corrections']} corrections")
     print("outputs: " + ", ".join(str(p) for p in paths.values()))
     return 0
 
