@@ -26,6 +26,7 @@ PYTHON_PACKAGES = {
     "uav_coverage_sim": ["sim_node", "recorder_node"],
     "uav_policy_node": ["policy_node"],
     "llm_teacher_node": ["teacher_node"],
+    "uav_mavlink_bridge": ["bridge_node"],
 }
 ALL_PACKAGES = ["uav_coverage_msgs", *PYTHON_PACKAGES]
 EXECUTABLES = [(pkg, exe) for pkg, exes in PYTHON_PACKAGES.items() for exe in exes]

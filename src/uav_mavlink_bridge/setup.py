@@ -1,0 +1,38 @@
+"""Packaging of uav_mavlink_bridge (ament_python; built by colcon, scripts in lib/uav_mavlink_bridge for `ros2 run`)."""
+import os
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "uav_mavlink_bridge"
+
+
+def _files(folder):
+    """The files (not dot-files) directly in `folder`, to install under share/uav_mavlink_bridge/<folder>."""
+    return sorted(p for p in glob(os.path.join(folder, "*")) if os.path.isfile(p))
+
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+        ("share/" + PACKAGE + "/launch", _files("launch")),
+        ("share/" + PACKAGE + "/config", _files("config")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="UAV coverage maintainers",
+    maintainer_email="maintainers@uav-coverage.dev",
+    description="Per-UAV MAVLink bridge: flies the simulator's grid moves on a real autopilot "
+                "(ArduPilot GUIDED, PX4 OFFBOARD or an uploaded mission) with pymavlink.",
+    license="Apache-2.0",
+    python_requires=">=3.11",
+    entry_points={
+        "console_scripts": [
+            "bridge_node = uav_mavlink_bridge.bridge_node:main",
+        ],
+    },
+)

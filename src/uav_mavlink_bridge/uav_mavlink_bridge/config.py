@@ -1,0 +1,80 @@
+"""The bridge's settings as one plain dataclass (the ROS node fills it from its parameters),
+with the checks that span several settings. No ROS here.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from .commands import AUTOPILOTS
+from .link import ConnectionStringError, parse_connection
+
+MODES = ("guided", "mission")
+MIN_HEARTBEAT_TIMEOUT_S = 1.5    # [s] heartbeats come at 1 Hz: one late one must not be a loss
+PX4_MIN_SETPOINT_RATE_HZ = 2.0   # [Hz] PX4 leaves OFFBOARD when setpoints come slower
+
+
+class ConfigError(ValueError):
+    """A setting the bridge cannot run with; the message names the parameter."""
+
+
+@dataclass(frozen=True)
+class BridgeConfig:
+    """Units in brackets; see config/bridge.yaml for what each does."""
+
+    uav_id: int = 0                      # [-] the UAV of /swarm/state this bridge flies
+    connection: str = "udpout:127.0.0.1:14550"   # [-] pymavlink connection string
+    system_id: int = 255                 # [-] this bridge's MAVLink system id (a GCS)
+    component_id: int = 190              # [-] this bridge's component id (MAV_COMP_ID_MISSIONPLANNER)
+    target_system: int = 0               # [-] the vehicle's system id; 0: the first heard
+    target_component: int = 1            # [-] the autopilot's component id
+    autopilot: str = "ardupilot"         # [-] ardupilot or px4
+    mode: str = "guided"                 # [-] guided (GUIDED / OFFBOARD) or mission (upload)
+    origin_lat: float = 0.0              # [deg] WGS-84 latitude of cell (0, 0)'s centre
+    origin_lon: float = 0.0              # [deg] WGS-84 longitude of cell (0, 0)'s centre
+    cell_size_m: float = 5.0             # [m] edge of one cell on the ground
+    heading_deg: float = 90.0            # [deg] bearing of the grid's x axis, clockwise from north
+    altitude_m: float = 10.0             # [m] flight altitude above home
+    heartbeat_timeout_s: float = 3.0     # [s] no vehicle heartbeat this long: link lost
+    geofence_margin_m: float = 5.0       # [m] the fence: the grid's box plus this margin
+    arm: bool = True                     # [-] arm the vehicle (and start an uploaded mission)
+    takeoff: bool = True                 # [-] take off to altitude_m first
+    setpoint_rate_hz: float = 4.0        # [Hz] setpoint stream rate; 0: on change only (ArduPilot)
+    wait_for_arrival: bool = True        # [-] fly every cell in order, the next once arrived
+    arrival_tolerance_m: float = 1.0     # [m] arrived: this close to the cell centre (and altitude)
+    command_timeout_s: float = 1.0       # [s] wait for a COMMAND_ACK before resending
+    command_retries: int = 3             # [-] resends of a command without its ack
+    mission_item_timeout_s: float = 1.5  # [s] mission protocol timeout per packet
+    mission_retries: int = 5             # [-] resends in a row of a mission packet
+    position_rate_hz: float = 5.0        # [Hz] rate asked of the position message; 0: do not ask
+
+    def validate(self) -> "BridgeConfig":
+        """Raise ConfigError naming the parameter; return self."""
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, float) and not math.isfinite(v):
+                raise ConfigError(f"parameter '{f.name}' = {v} must be a finite number")
+        if self.autopilot not in AUTOPILOTS:
+            raise ConfigError(f"parameter 'autopilot' = {self.autopilot!r} must be one of "
+                              f"{', '.join(AUTOPILOTS)}")
+        if self.mode not in MODES:
+            raise ConfigError(f"parameter 'mode' = {self.mode!r} must be one of {', '.join(MODES)}")
+        try:
+            parse_connection(self.connection)
+        except ConnectionStringError as e:
+            raise ConfigError(f"parameter 'connection': {e}") from None
+        if (self.autopilot == "px4" and self.mode == "guided"
+                and self.setpoint_rate_hz < PX4_MIN_SETPOINT_RATE_HZ):
+            raise ConfigError(f"parameter 'setpoint_rate_hz' = {self.setpoint_rate_hz:g} [Hz]: "
+                              f"PX4 OFFBOARD needs at least {PX4_MIN_SETPOINT_RATE_HZ:g} Hz")
+        if self.heartbeat_timeout_s < MIN_HEARTBEAT_TIMEOUT_S:
+            raise ConfigError(f"parameter 'heartbeat_timeout_s' = {self.heartbeat_timeout_s:g} "
+                              f"[s] must be at least {MIN_HEARTBEAT_TIMEOUT_S:g} (heartbeats "
+                              "come at 1 Hz)")
+        if self.system_id == self.target_system:
+            raise ConfigError(f"parameter 'system_id' = {self.system_id} must differ from "
+                              "'target_system' (the bridge is a GCS, not the vehicle)")
+        if self.arrival_tolerance_m >= self.cell_size_m:
+            raise ConfigError(f"parameter 'arrival_tolerance_m' = {self.arrival_tolerance_m:g} "
+                              f"[m] must be below 'cell_size_m' = {self.cell_size_m:g} [m]")
+        return self

@@ -1,0 +1,183 @@
+"""The flight phases of the bridge (the state machine behind ``BridgeCore``). No ROS here.
+
+guided, ArduPilot: mode GUIDED -> arm -> NAV_TAKEOFF (each waits for its COMMAND_ACK, bounded
+retries) -> climbing until 90 % of altitude_m -> flying (SET_POSITION_TARGET_GLOBAL_INT).
+guided, PX4: wait for GPS_GLOBAL_ORIGIN -> stream SET_POSITION_TARGET_LOCAL_NED for 1 s ->
+mode OFFBOARD -> arm -> flying, the stream going on throughout.
+mission: upload + read back (``MissionFlow``) -> ArduPilot GUIDED, arm, AUTO, MISSION_START;
+PX4 MISSION, arm (only when ``arm``; else the phase stays 'uploaded').
+Safety: ``_hold`` (link lost, UAV failed) drops everything queued and commands ArduPilot BRAKE
+(LOITER if BRAKE is refused) or PX4 HOLD (AUTO LOITER); the phase stays 'holding'.
+
+``FlightPhases`` is a mixin of ``BridgeCore``: it uses the core's attributes (cfg, link,
+commands, phase, target, ...), documented there.
+"""
+from __future__ import annotations
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from .commands import CommandQueue, CommandResult, mode_params
+from .mission import MissionFlow, path_items
+
+PX4_PRESTREAM_S = 1.0        # [s] setpoints streamed before asking for OFFBOARD
+CLIMB_FRACTION = 0.9         # [-] of altitude_m: the take-off counts as done
+CLIMB_TIMEOUT_S = 30.0       # [s] fly on after this even below it (targets carry the altitude)
+ORIGIN_REQUEST_PERIOD_S = 1.0
+
+
+class FlightPhases:
+    # ------------------------------------------------------------------ phases
+    def _connected(self, now: float) -> None:
+        self.commands = CommandQueue(self.link.send, self.link.mav,
+                                     (self.target_sys, self.target_comp or 1),
+                                     self.cfg.command_timeout_s, self.cfg.command_retries)
+        self.log("info", f"vehicle {self.target_sys}/{self.target_comp} heard")
+        if self.cfg.position_rate_hz > 0:
+            msg_id = (mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT if self.cfg.autopilot == "ardupilot"
+                      else mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED)
+            self.commands.push("message interval", mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
+                               (msg_id, 1e6 / self.cfg.position_rate_hz))   # failure: harmless
+        if self.phase == "connecting":
+            self.phase = "ready"
+
+    def _phase_step(self, now: float) -> None:
+        cfg, ph = self.cfg, self.phase
+        if ph in ("connecting", "holding", "error", "uploaded"):
+            return
+        if cfg.autopilot == "px4" and self.sp.ned_origin is None:
+            if now - self.last_origin_request >= ORIGIN_REQUEST_PERIOD_S:
+                self.last_origin_request = now
+                self.link.send(self.link.mav.command_long_encode(
+                    self.target_sys, self.target_comp or 1, mavlink.MAV_CMD_REQUEST_MESSAGE, 0,
+                    mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN, 0, 0, 0, 0, 0, 0))
+            return
+        if ph == "ready":
+            if cfg.mode == "mission":
+                if self.plan is not None:
+                    self._start_upload(now)
+            elif self.target is not None:
+                self._start_guided(now)
+        elif ph == "streaming" and now - self.stream_start >= PX4_PRESTREAM_S:
+            self._push_mode("OFFBOARD")
+            if cfg.arm and not self.armed:
+                self._push("arm", mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (1,))
+            self.phase = "setup"
+        elif ph in ("setup", "starting") and self.commands.idle:
+            # a failed required command has moved the phase to error already
+            if ph == "starting" or not self.climb_needed:
+                self._enter_flying()
+            else:
+                self.phase, self.climb_start = "climbing", now
+        elif ph == "climbing":
+            alt = self.position.alt_m if self.position else 0.0
+            if alt >= CLIMB_FRACTION * cfg.altitude_m or now - self.climb_start > CLIMB_TIMEOUT_S:
+                self._enter_flying()
+
+    def _enter_flying(self) -> None:
+        self.phase = "flying"
+        self.target_dirty = True
+        self._event("flying", f"{self.cfg.autopilot} {self.cfg.mode}")
+
+    def _push(self, name: str, command: int, params=()) -> None:
+        self.commands.push(name, command, params, on_done=self._on_command_done)
+
+    def _push_mode(self, mode: str) -> None:
+        self._push(f"mode {mode}", mavlink.MAV_CMD_DO_SET_MODE, mode_params(self.cfg.autopilot, mode))
+
+    def _on_command_done(self, r: CommandResult) -> None:
+        if r.ok:
+            self.log("info", f"{r.name}: {r.detail} ({r.attempts} sent)")
+        elif self.phase not in ("holding", "error"):
+            self._error(f"{r.name} failed: {r.detail} ({r.attempts} sent)")
+
+    def _start_guided(self, now: float) -> None:
+        if self.cfg.autopilot == "px4":    # PX4 climbs to the first target in OFFBOARD
+            self.phase, self.stream_start, self.climb_needed = "streaming", now, False
+            return
+        self._push_mode("GUIDED")
+        if self.cfg.arm and not self.armed:
+            self._push("arm", mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (1,))
+        airborne = (self.armed and self.position is not None
+                    and self.position.alt_m > 0.5 * self.cfg.altitude_m)
+        self.climb_needed = self.cfg.takeoff and not airborne
+        if self.climb_needed:
+            self._push("takeoff", mavlink.MAV_CMD_NAV_TAKEOFF, (0, 0, 0, 0, 0, 0, self.cfg.altitude_m))
+        self.phase = "setup"
+
+    def _start_upload(self, now: float) -> None:
+        cells = [c for c in self.plan if self.sp.allowed(c)]
+        if len(cells) < len(self.plan):
+            self.log("warn", f"{len(self.plan) - len(cells)} cells outside the fence left out")
+        if cells:
+            self._set_target(cells[-1])
+        self.transfer = MissionFlow(self.link.send, self.link.mav,
+                                    (self.target_sys, self.target_comp or 1), self.cfg.autopilot,
+                                    self.cfg.mission_item_timeout_s, self.cfg.mission_retries,
+                                    log=self.log)
+        self.transfer.start(path_items(self.frame, cells, self.cfg.altitude_m, self.cfg.autopilot,
+                                       self.cfg.takeoff, self.cfg.arrival_tolerance_m), now)
+        self.phase = "uploading"
+
+    def _transfer_step(self, now: float) -> None:
+        t = self.transfer
+        if t is None or not t.finished:
+            return
+        self.transfer = None
+        if t.state == "failed":
+            self._error(f"mission: {t.detail}")
+            return
+        self.n.mission_uploads += 1
+        self._event("mission_uploaded", t.detail)
+        if not self.cfg.arm:
+            self.phase = "uploaded"
+            return
+        if self.cfg.autopilot == "ardupilot":
+            self._push_mode("GUIDED")
+            if not self.armed:
+                self._push("arm", mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (1,))
+            self._push_mode("AUTO")
+            self._push("mission start", mavlink.MAV_CMD_MISSION_START, (0, 0))
+        else:
+            self._push_mode("MISSION")
+            if not self.armed:
+                self._push("arm", mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (1,))
+        self.phase = "starting"
+
+    # ----------------------------------------------------------------- safety
+    def _hold(self, reason: str, now: float) -> None:
+        if self.phase == "holding":
+            return
+        self.log("warn", f"hold: {reason}; no more moves")
+        self.phase = "holding"
+        self.queue.clear()
+        self.transfer = None
+        self._event("hold", reason)
+        self._push_hold()
+
+    def _push_hold(self) -> None:
+        if self.commands is None:
+            return
+        self.commands.clear()
+        if self.cfg.autopilot == "px4":
+            self.commands.push("mode HOLD", mavlink.MAV_CMD_DO_SET_MODE, mode_params("px4", "HOLD"),
+                               on_done=self._on_hold_done)
+        else:
+            self.commands.push("mode BRAKE", mavlink.MAV_CMD_DO_SET_MODE,
+                               mode_params("ardupilot", "BRAKE"), on_done=self._on_hold_done)
+
+    def _on_hold_done(self, r: CommandResult) -> None:
+        self.log("info" if r.ok else "warn", f"{r.name}: {r.detail} ({r.attempts} sent)")
+        if not r.ok and r.result is not None and r.name == "mode BRAKE":
+            self.commands.push("mode LOITER", mavlink.MAV_CMD_DO_SET_MODE,
+                               mode_params("ardupilot", "LOITER"), on_done=self._on_hold_done)
+
+    def _error(self, detail: str) -> None:
+        """The flow cannot go on: stop; an armed vehicle is told to hold where it is."""
+        self.log("error", detail)
+        self.phase = "error"
+        self.queue.clear()
+        self.transfer = None
+        self._event("error", detail)
+        if self.armed:
+            self._push_hold()
+
