@@ -4,7 +4,7 @@ A factory is a callable returning a ``Planner`` (keyword arguments pass through)
 ``"package.module:attribute"`` that is imported only when that planner is made, so heavy
 dependencies (torch, an LLM SDK) load only for the policy that needs them::
 
-    register("student", "uav_coverage_core.student.planner:StudentPlanner")
+    register("student", "uav_coverage_core.planners.student:StudentPlanner")
 """
 from __future__ import annotations
 
@@ -60,3 +60,5 @@ register("greedy", GreedyPlanner)
 register("random", RandomPlanner)
 register("expert", "uav_coverage_core.planners.expert:ExpertPlanner")
 register("sweep", "uav_coverage_core.planners.sweep:SweepPlanner")
+register("student", "uav_coverage_core.planners.student:StudentPlanner")
+register("onnx", "uav_coverage_core.planners.student:StudentPlanner")   # the policy node name for the student
