@@ -30,6 +30,10 @@ examples:
   uav-coverage run --scenario scenarios/example.yaml --policy llm --llm-backend expert --out runs/t
   GEMINI_API_KEY=... uav-coverage run --scenario scenarios/example.yaml --policy llm \
       --llm-backend gemini --llm-cache ~/.cache/uav-teacher --out runs/gemini
+  uav-coverage run --ros --scenario scenarios/example.yaml --policy llm --llm-backend expert \
+      --out runs/ros-teacher
+  uav-coverage run --ros --scenario scenarios/example.yaml --policy greedy \
+      --mavlink udpout:127.0.0.1:14550 --mavlink-param autopilot=px4 --out runs/sitl
 
 --policy llm flies a mission taught live: every UAV's moves are scored by the teacher
 (--llm-backend gemini: Google's API, key in GEMINI_API_KEY or GOOGLE_API_KEY; openai: any
@@ -38,9 +42,17 @@ prompts, no network). Besides the outputs above it writes bag/ (the mission as a
 states, intents with every candidate's value and reason, status), teacher_traces.jsonl (one
 line per decision: tries, errors, tokens, dollars, seconds) and a "teacher" section of
 summary.json with the mission's sums. --policy expert runs the built-in expert directly.
+With --ros, one teacher node decides for every UAV in the policy nodes' place and records
+its own bag into teacher_bags/ (bag/ holds the whole mission as the recorder saw it).
+
+--mavlink (with --ros) also flies every UAV through a MAVLink autopilot (ArduPilot GUIDED or
+PX4 OFFBOARD, e.g. SITL): one uav_mavlink_bridge bridge_node per UAV, started next to the
+policy nodes; the grid's place on Earth, the autopilot and the altitude come from the
+bridge's config/bridge.yaml, or --mavlink-param NAME=VALUE.
 """
 
 LLM_POLICY = "llm"
+MAVLINK_LINGER_S = 10
 
 
 def _non_negative(text: str) -> int:
@@ -57,6 +69,16 @@ def _positive(text: str) -> int:
     value = _non_negative(text)
     if value == 0:
         raise argparse.ArgumentTypeError("must be >= 1, got 0")
+    return value
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
+    if not 0 <= value <= 3600:
+        raise argparse.ArgumentTypeError(f"must be 0..3600 seconds, got {value:g}")
     return value
 
 
@@ -93,6 +115,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     llm.add_argument("--llm-cache", metavar="DIR", default=None,
                      help="answer identical prompts from this on-disk cache (a rerun costs "
                           "nothing)")
+    mav = parser.add_argument_group("real autopilots over MAVLink (--ros --mavlink)")
+    mav.add_argument("--mavlink", metavar="CONNECTION", default=None,
+                     help="fly the UAVs through MAVLink autopilots too, one bridge_node per UAV: "
+                          "KIND:HOST:PORT gives UAV i PORT + i (udpout:127.0.0.1:14550: UAV 0 "
+                          "on 14550, UAV 1 on 14551; KIND udpout, udpin, udp, tcp or tcpin), or "
+                          "list one connection per UAV, comma-separated, in id order "
+                          "(/dev/ttyUSB0,57600,/dev/ttyUSB1,57600); needs --ros")
+    mav.add_argument("--mavlink-param", metavar="NAME=VALUE", action="append", default=None,
+                     help="a bridge parameter for every UAV, e.g. autopilot=px4, "
+                          "origin_lat=47.3977, origin_lon=8.5456, cell_size_m=5.0, "
+                          "altitude_m=10.0, heading_deg=90.0 (repeat the flag for more; "
+                          "default: the bridge's config/bridge.yaml)")
+    mav.add_argument("--mavlink-linger", metavar="S", type=_seconds, default=None,
+                     help="seconds the bridges stay up after the mission, for the vehicles "
+                          "to fly the cells still queued (default: %d; Ctrl-C ends it "
+                          "early)" % MAVLINK_LINGER_S)
 
 
 def load(args: argparse.Namespace):
@@ -191,8 +229,43 @@ class _TeacherRecording:
         return teacher_report(self.planner)
 
 
+def check_mavlink(args: argparse.Namespace, scenario) -> None:
+    """Check the --mavlink flags against the scenario's UAVs (every UAV gets a connection)
+    and set ``args.mavlink_params`` ({name: value text}) and ``args.mavlink_linger`` [s]."""
+    extra = [f for f, v in (("--mavlink-param", args.mavlink_param),
+                            ("--mavlink-linger", args.mavlink_linger)) if v is not None]
+    if args.mavlink is None:
+        if extra:
+            raise CliError(f"{extra[0]} is for --mavlink only (give --ros --mavlink CONNECTION)")
+        return
+    if not args.ros:
+        raise CliError("--mavlink needs --ros: the MAVLink bridges fly the moves of the ROS "
+                       "simulator (add --ros)")
+    from ..runner.mavlink_args import MavlinkArgsError, connections
+
+    params: dict[str, str] = {}
+    for item in args.mavlink_param or []:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip() or not value.strip():
+            raise CliError(f"--mavlink-param {item!r}: write NAME=VALUE, e.g. autopilot=px4")
+        if name.strip() in ("uav_id", "connection"):
+            raise CliError(f"--mavlink-param {name.strip()}: it is set per UAV from --mavlink")
+        params[name.strip()] = value.strip()
+    ids = sorted({u.id for u in scenario.uavs} | {e.join.id for e in scenario.events if e.join})
+    try:
+        connections(args.mavlink, ids)
+    except MavlinkArgsError as e:
+        raise CliError(str(e)) from None
+    args.mavlink_params = params
+    args.mavlink_linger = MAVLINK_LINGER_S if args.mavlink_linger is None else args.mavlink_linger
+
+
 def handle(args: argparse.Namespace) -> int:
     scenario = load(args)
+    for flag in ("mavlink", "mavlink_param", "mavlink_linger"):
+        if not hasattr(args, flag):
+            setattr(args, flag, None)   # a Namespace made without these flags
+    check_mavlink(args, scenario)
     if args.ros:
         if args.policy == LLM_POLICY:
             make_llm_teacher(args)   # the same clear errors (key, model, URL) before any node
@@ -253,13 +326,19 @@ def handle(args: argparse.Namespace) -> int:
         paths.update(recorder.paths)
     print(report_line(data))
     if recorder is not None:
-        t = data["teacher"]
-        print(f"teacher {t['backend'].get('backend')} ({t['backend'].get('model')}): "
-              f"{t['calls']} calls ({t['cache_hits']} cached), {t['input_tokens']} input + "
-              f"{t['output_tokens']} output tokens, ${t['dollars']:.4f}, {t['seconds']:.1f} s; "
-              f"{t['fallbacks']} fallbacks, {t['corrections']} corrections")
+        print(teacher_line(data["teacher"]))
     print("outputs: " + ", ".join(str(p) for p in paths.values()))
     return 0
+
+
+def teacher_line(t: dict) -> str:
+    """One line of a mission's teacher sums (``teacher.factory.teacher_report``)."""
+    b = t.get("backend") or {}
+    return (f"teacher {b.get('backend')} ({b.get('model')}): {t.get('calls', 0)} calls "
+            f"({t.get('cache_hits', 0)} cached), {t.get('input_tokens', 0)} input + "
+            f"{t.get('output_tokens', 0)} output tokens, ${t.get('dollars', 0.0):.4f}, "
+            f"{t.get('seconds', 0.0):.1f} s; {t.get('fallbacks', 0)} fallbacks, "
+            f"{t.get('corrections', 0)} corrections")
 
 
 def report_line(data: dict) -> str:

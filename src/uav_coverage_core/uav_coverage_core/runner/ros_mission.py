@@ -3,11 +3,14 @@
 ROS-free itself (no rclpy): it starts, exactly as ``ros2 run`` would,
 ``<install>/lib/<pkg>/<exe> --ros-args [-r __ns:=/uavN] --params-file <share>/<pkg>/config/
 <file>.yaml -p name:=value ...`` for the recorder, one policy node per UAV (the scenario's and
-those its events add, all up front: a node whose UAV is not flying yet waits idle), and the
-simulator, each in a process group of its own. It waits for the mission to end, stops every
-process (SIGINT to the group, SIGTERM after ``grace_s``, SIGKILL last; also on Ctrl-C or
-SIGTERM of the runner, and each child gets SIGTERM should the runner die), then reads the bag
-back and writes ``summary.json``, ``coverage.png`` and ``paths.png`` (``runner.ros_summary``).
+those its events add, all up front: a node whose UAV is not flying yet waits idle) or, with
+``--policy llm``, ONE teacher node (``llm_teacher_node teacher_node``) deciding for every UAV
+and recording its own bag into ``teacher_bags/``, with ``--mavlink`` one MAVLink bridge per
+UAV (``uav_mavlink_bridge bridge_node``, ``runner.mavlink_args``), and the simulator, each in
+a process group of its own. It waits for the mission to end, stops every process (SIGINT to
+the group, SIGTERM after ``grace_s``, SIGKILL last; also on Ctrl-C or SIGTERM of the runner,
+and each child gets SIGTERM should the runner die), then reads the bag back and writes
+``summary.json``, ``coverage.png`` and ``paths.png`` (``runner.ros_summary``).
 
 ROS domain: ``ROS_DOMAIN_ID`` from the environment when the user set one; otherwise a free id
 of 100..200 in a random order, held for the mission by a lock file in
@@ -18,7 +21,13 @@ Processes and domains: ``runner.ros_processes``.
 Progress: the simulator rewrites a small JSON status file every step (its ``status_file``
 parameter); the runner polls it (step, C(t), done) for the progress line and the end.
 Files in ``--out``: ``bag/`` (rosbag2, MCAP), ``logs/<node>.log``, ``scenario.yaml`` (the
-scenario flown, overrides applied), ``status.json``, and the three outputs.
+scenario flown, overrides applied), ``status.json``, and the three outputs; with ``--policy
+llm`` also ``teacher_bags/`` (the teacher node's bag: intents with every candidate's value and
+reason, ``teacher_traces.jsonl``; its costs in summary.json's ``teacher`` section).
+
+``--policy llm`` deadlines: ``teacher_deadlines``. With ``--mavlink`` the simulator does not
+wait for the vehicles: the bridges stay up ``bridge_linger_s`` after the mission, for the
+vehicles to fly the cells still queued.
 """
 from __future__ import annotations
 
@@ -35,6 +44,26 @@ from typing import Optional
 from .ros_processes import (DOMAIN_IDS, LOCK_DIR, Domain, NodeProcess,  # noqa: F401
                             RosMissionError, node_command, pick_domain, ros_value, signals_raise,
                             stop_processes)
+
+SUPPORTS_TEACHER = True        # cmd_run: --ros --policy llm runs the teacher node
+TEACHER_POLICY = "llm"
+EXPERT_DEADLINE_S = 1.0        # [s] the simulator's round deadline, built-in expert teacher
+NETWORK_DECISION_S = 60.0      # [s] per UAV and round, gemini / openai teachers
+SIM_MAX_DEADLINE_S = 60.0      # [s] the top of sim_node's intent_deadline_s range
+TEACHER_BAGS = "teacher_bags"
+
+
+def teacher_deadlines(backend: str, n_uavs: int) -> tuple[float, float]:
+    """``(simulator round deadline, teacher decision budget)`` [s] for ``n_uavs`` UAVs taught
+    by one teacher node with ``backend``: ``EXPERT_DEADLINE_S`` for the built-in expert;
+    ``NETWORK_DECISION_S`` per UAV for gemini/openai, capped at the simulator's largest
+    ``SIM_MAX_DEADLINE_S``, with the budget of one UAV's decision (all tries) cut so that
+    every UAV's decision fits in one round."""
+    n = max(int(n_uavs), 1)
+    if backend == "expert":
+        return EXPERT_DEADLINE_S, EXPERT_DEADLINE_S
+    deadline = min(NETWORK_DECISION_S * n, SIM_MAX_DEADLINE_S)
+    return deadline, min(NETWORK_DECISION_S, round(0.9 * deadline / n, 3))
 
 
 @dataclass
@@ -53,6 +82,11 @@ class RosMission:
     record: bool = True
     sim_params: dict = field(default_factory=dict)
     policy_params: dict = field(default_factory=dict)
+    teacher_params: Optional[dict] = None  # set: one teacher node instead of the policy nodes
+    mavlink: Optional[str] = None          # set: one MAVLink bridge per UAV on this connection
+    mavlink_params: dict = field(default_factory=dict)   # more parameters for every bridge
+    bridge_linger_s: float = 0.0           # [s] bridges kept up after the mission
+    bridges: list = field(default_factory=list)   # [(uav_id, argv)], made by start()
     grace_s: float = 5.0
     env: Optional[dict] = None
     domain: Optional[Domain] = None
@@ -63,6 +97,10 @@ class RosMission:
     @property
     def bag_dir(self) -> Path:
         return self.out_dir / "bag"
+
+    @property
+    def teacher_bag_dir(self) -> Path:
+        return self.out_dir / TEACHER_BAGS
 
     @property
     def status_path(self) -> Path:
@@ -85,37 +123,83 @@ class RosMission:
         self.stop()
 
     def start(self) -> "RosMission":
-        """Start recorder, policy nodes, then the simulator (which waits for them)."""
+        """Start recorder, policy nodes (or the teacher), bridges, then the simulator."""
         self.out_dir.mkdir(parents=True, exist_ok=True)
         if self.domain is None:
             self.domain = pick_domain()
         if self.env is None:
             self.env = self.child_env()
         self.status_path.unlink(missing_ok=True)
+        if self.mavlink:
+            self.bridges = self.bridge_commands()   # a bad --mavlink fails before any node
         if self.record:
             if self.bag_dir.exists():
                 raise RosMissionError(f"{self.bag_dir} exists already: give a new --out folder "
                                       "or remove it (a bag is never overwritten)")
             self._start("recorder", "uav_coverage_sim", "recorder_node",
                         params={"bag_path": str(self.bag_dir)})
-        for uid in self.uav_ids:
-            self.start_policy(uid)
-        n_subs = len(self.uav_ids) + (1 if self.record else 0)
+        if self.teacher_params is not None:
+            self.start_teacher()
+            # the teacher subscribes /swarm/state to decide, and once more to record
+            n_subs, n_pubs = 1 + (1 if self.teacher_params.get("bag_dir") else 0), 1
+        else:
+            for uid in self.uav_ids:
+                self.start_policy(uid)
+            n_subs, n_pubs = len(self.uav_ids), 0    # 0: one per UAV flying at step 0
+        for uid, argv in self.bridges:
+            self._start_cmd(f"bridge{uid}", argv)
+        n_subs += len(self.bridges) + (1 if self.record else 0)
         sim = {"scenario": str(self.scenario_path), "intent_deadline_s": float(self.deadline_s),
                "max_retries": int(self.max_retries), "step_period_s": float(self.step_period_s),
                "linger_s": float(self.linger_s), "status_file": str(self.status_path),
-               "wait_for_subscribers": n_subs, **self.sim_params}
+               "wait_for_subscribers": n_subs, "wait_for_publishers": n_pubs, **self.sim_params}
         self._start("sim", "uav_coverage_sim", "sim_node", params=sim)
         return self
 
     def _start(self, name: str, pkg: str, exe: str, namespace: str = "",
                params: Optional[dict] = None) -> NodeProcess:
+        return self._start_cmd(name, node_command(pkg, exe, env=self.env, namespace=namespace,
+                                                  params=params))
+
+    def _start_cmd(self, name: str, cmd: list[str]) -> NodeProcess:
         if name in self.procs and self.procs[name].running:
             raise RosMissionError(f"node {name} is running already")
-        cmd = node_command(pkg, exe, env=self.env, namespace=namespace, params=params)
         proc = NodeProcess(name, cmd, self.out_dir / "logs" / f"{name}.log").start(self.env)
         self.procs[name] = proc
         return proc
+
+    def bridge_commands(self) -> list[tuple[int, list[str]]]:
+        """``[(uav_id, argv)]`` of the MAVLink bridges (``mavlink_args.bridge_commands``)."""
+        from .mavlink_args import MavlinkArgsError, bridge_commands
+
+        try:
+            return bridge_commands(self.mavlink, self.uav_ids, self.mavlink_params, env=self.env)
+        except MavlinkArgsError as e:
+            raise RosMissionError(str(e)) from None
+
+    def linger_bridges(self, say=None) -> None:
+        """After the mission: keep the MAVLink bridges up ``bridge_linger_s`` [s] (or until
+        they all exit) so the vehicles fly the cells still queued; Ctrl-C ends it early."""
+        live = [self.procs[f"bridge{u}"] for u, _ in self.bridges]
+        if not live or self.bridge_linger_s <= 0:
+            return
+        if say:
+            say(f"mission over: the {len(live)} MAVLink bridge(s) stay up "
+                f"{self.bridge_linger_s:g} s for the vehicles to fly their last cells "
+                "(Ctrl-C stops them now)")
+        end = time.monotonic() + self.bridge_linger_s
+        try:
+            while time.monotonic() < end and any(p.running for p in live):
+                time.sleep(0.1)
+        except KeyboardInterrupt:
+            pass
+
+    def start_teacher(self) -> NodeProcess:
+        """The one teacher node, deciding for every UAV (``teacher_params``: backend, ...)."""
+        wait = self.chain_wait_s if self.chain_wait_s is not None else self.deadline_s / 2
+        params = {"intent_deadline_s": float(wait), **(self.teacher_params or {})}
+        self.killed.discard("teacher")
+        return self._start("teacher", "llm_teacher_node", "teacher_node", params=params)
 
     def start_policy(self, uid: int) -> NodeProcess:
         """(Re)start the policy node of UAV ``uid`` in namespace ``/uav<uid>``."""
@@ -144,16 +228,18 @@ class RosMission:
             return None
 
     def check_nodes(self, status: Optional[dict]) -> None:
-        """RosMissionError when the simulator or the recorder died, or a policy node died
-        before the first round was over (a bad parameter, a backend that cannot load). A
-        policy node lost later only gets a warning: the simulator flies on without it."""
+        """RosMissionError when the simulator, the recorder or the teacher died, or a policy
+        node or MAVLink bridge died before the first round was over (a bad parameter, a
+        backend that cannot load, a bad connection). A policy node or bridge lost later only
+        gets a warning: the simulator flies on without it."""
         for name, p in self.procs.items():
             if name in self.killed or p.popen is None or p.popen.poll() is None:
                 continue
             rc = p.popen.returncode
             if name == "sim" and rc == 0:
                 continue
-            if name.startswith("uav") and status is not None and status.get("step", 0) > 0:
+            lossy = name.startswith("uav") or name.startswith("bridge")
+            if lossy and status is not None and status.get("step", 0) > 0:
                 if name not in self.warned:
                     self.warned.add(name)
                     print(f"warning: node {name} exited with status {rc} at step "
@@ -207,25 +293,53 @@ def mission_timeout_s(max_steps: int, deadline_s: float, max_retries: int,
     return start_s + max_steps * (max(deadline_s * (1 + max_retries), step_period_s) + 0.2)
 
 
+def _replace_bag(bag: Path) -> None:
+    """--out replaces the bag (or the teacher's bags) an earlier run left there."""
+    if bag.is_dir() and ((bag / "metadata.yaml").exists() or any(bag.glob("*.mcap"))
+                         or any(bag.glob("*/metadata.yaml")) or any(bag.glob("*/*.mcap"))):
+        shutil.rmtree(bag)
+
+
+def mission_of(args, flown: Path, out: Path, ids: tuple[int, ...]) -> RosMission:
+    """The ``RosMission`` of the ``run --ros`` arguments: policy nodes, or the teacher node
+    for ``--policy llm`` (backend, model, URL, cache, deadlines), and the MAVLink bridges."""
+    extra: dict = {}
+    if args.policy == TEACHER_POLICY:
+        backend = getattr(args, "llm_backend", None) or "gemini"
+        deadline, budget = teacher_deadlines(backend, len(ids))
+        teacher = {"backend": backend, "bag_dir": str(out / TEACHER_BAGS),
+                   "decision_budget_s": float(budget)}
+        for key, flag in (("model", "llm_model"), ("base_url", "llm_base_url")):
+            if getattr(args, flag, None):
+                teacher[key] = str(getattr(args, flag))
+        if getattr(args, "llm_cache", None):
+            teacher["cache_dir"] = str(Path(args.llm_cache).expanduser().resolve())
+        extra = {"teacher_params": teacher, "deadline_s": deadline}
+    if getattr(args, "mavlink", None):
+        extra.update(mavlink=args.mavlink, mavlink_params=getattr(args, "mavlink_params", {}),
+                     bridge_linger_s=float(getattr(args, "mavlink_linger", None) or 0.0))
+    return RosMission(flown, out, policy=args.policy, uav_ids=ids, **extra)
+
+
 def run_ros_mission(args) -> int:
     """The ``uav-coverage run --ros`` handler (``args``: scenario, policy, out, seed,
-    max_steps, quiet). Returns the exit status: 0 when the mission ran (whether or not it
-    reached tau), 1 when it could not run."""
-    from ..cli.cmd_run import load, report_line
+    max_steps, quiet; llm_backend, llm_model, llm_base_url, llm_cache for --policy llm;
+    mavlink, mavlink_params, mavlink_linger). Returns the exit status: 0 when the mission ran
+    (whether or not it reached tau), 1 when it could not run."""
+    from ..cli.cmd_run import load, report_line, teacher_line
     from ..scenario.loader import save_scenario
+    from ..workspace import WorkspaceError
     from .headless import write_outputs
     from .ros_summary import summary_from_bag
 
     scenario = getattr(args, "loaded_scenario", None) or load(args)   # overrides applied
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    old_bag = out / "bag"
-    if old_bag.is_dir() and ((old_bag / "metadata.yaml").exists() or any(old_bag.glob("*.mcap"))):
-        shutil.rmtree(old_bag)     # --out replaces what an earlier run left
+    for old_bag in (out / "bag", out / TEACHER_BAGS):
+        _replace_bag(old_bag)
     flown = save_scenario(scenario, out / "scenario.yaml")
     ids = sorted({u.id for u in scenario.uavs} | {e.join.id for e in scenario.events if e.join})
-    mission = RosMission(Path(flown).resolve(), out.resolve(), policy=args.policy,
-                         uav_ids=tuple(ids))
+    mission = mission_of(args, Path(flown).resolve(), out.resolve(), tuple(ids))
     bar = None
     if not getattr(args, "quiet", False):
         from tqdm import tqdm
@@ -239,6 +353,9 @@ def run_ros_mission(args) -> int:
             bar.set_postfix(coverage=f"{st['coverage']:.3f}", alive=len(st["alive"]),
                             missing=len(st["missing"]), refresh=False)
 
+    def say(text: str) -> None:
+        (bar.write if bar is not None else print)(text, file=sys.stderr)
+
     t0 = time.monotonic()
     try:
         with signals_raise(), mission:
@@ -249,17 +366,38 @@ def run_ros_mission(args) -> int:
                                                 mission.max_retries, mission.step_period_s),
                               progress)
             time.sleep(0.5)   # the recorder takes the final state and status
-    except RosMissionError as e:
+            wall_s = time.monotonic() - t0
+            mission.linger_bridges(say)
+    except (RosMissionError, WorkspaceError) as e:
         print(f"uav-coverage run --ros: error: {e}", file=sys.stderr)
         return 1
     finally:
         if bar is not None:
             bar.close()
-    data = summary_from_bag(mission.bag_dir, scenario, args.policy, wall_s=time.monotonic() - t0)
+    data = summary_from_bag(mission.bag_dir, scenario, args.policy, wall_s=wall_s)
     data["ros"] = {"domain_id": mission.domain.id, "bag": str(mission.bag_dir),
                    "logs": str(out / "logs"), **data.get("ros", {})}
+    if mission.bridges:
+        data["ros"]["mavlink"] = {str(u): next(a[12:] for a in argv if a.startswith(
+            "connection:=")) for u, argv in mission.bridges}
+    if mission.teacher_params is not None:
+        data["teacher"] = _teacher_costs(mission.teacher_bag_dir)
     paths = write_outputs(data, out)
     print(report_line(data))
+    if data.get("teacher"):
+        print(teacher_line(data["teacher"]))
     print(f"bag: {mission.bag_dir}")
+    if mission.teacher_params is not None:
+        print(f"teacher bag: {mission.teacher_bag_dir}")
     print("outputs: " + ", ".join(str(p) for p in paths.values()))
     return 0
+
+
+def _teacher_costs(bag_dir: Path) -> dict:
+    """The teacher node's sums (``teacher_costs`` of its bag's custom data); {} if unread."""
+    from ..bags.reader import read_mission
+    try:
+        return json.loads(read_mission(bag_dir).custom_data.get("teacher_costs", "{}"))
+    except (OSError, ValueError) as e:
+        print(f"warning: no teacher costs in {bag_dir}: {e}", file=sys.stderr)
+        return {}
