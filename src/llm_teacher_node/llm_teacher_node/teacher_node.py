@@ -24,11 +24,9 @@ from __future__ import annotations
 import json
 import math
 import statistics
-import sys
 from typing import Optional
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from uav_coverage_msgs.msg import ActionValue, AgentStates, Intent, MissionStatus, Rejection
@@ -36,7 +34,7 @@ from uav_coverage_msgs.msg import ActionValue, AgentStates, Intent, MissionStatu
 from uav_coverage_core.bags.typestore import INTENT_TOPIC, STATE_TOPIC, STATUS_TOPIC
 from uav_coverage_core.teacher.factory import teacher_report
 from uav_coverage_core.world.grid import index_cell
-from uav_coverage_sim.params import ParamError, declare_all
+from uav_coverage_sim.params import ParamError, declare_all, run_node
 from uav_coverage_sim.recorder_node import interface_msg_dir
 from uav_coverage_sim.sim_node import uav_namespace
 from uav_policy_node.chain import Choice, IntentChain
@@ -247,24 +245,7 @@ class TeacherNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = TeacherNode()
-        rclpy.spin(node)
-    except ParamError as e:
-        rclpy.logging.get_logger("teacher_node").error(str(e))
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if code:
-        sys.exit(code)
+    run_node(TeacherNode, "teacher_node", args)
 
 
 if __name__ == "__main__":

@@ -77,3 +77,34 @@ def declare_all(node, params: Sequence[Param]) -> dict[str, Any]:
         p.check(value)
         values[p.name] = value
     return values
+
+
+def run_node(factory, name: str, args=None) -> None:
+    """The ``main()`` of a node that spins on its own (Jazzy style): init, build the node with
+    ``factory()``, spin; a ``ParamError`` is logged and exits 2; Ctrl-C and an external
+    shutdown end quietly; the node's ``close()`` (if it has one) runs before it is destroyed."""
+    import sys
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = factory()
+        rclpy.spin(node)
+    except ParamError as e:
+        rclpy.logging.get_logger(name).error(str(e))
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    if code:
+        sys.exit(code)

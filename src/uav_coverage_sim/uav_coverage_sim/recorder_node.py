@@ -10,19 +10,16 @@ SIGINT or SIGTERM; a SIGKILL loses at most the last chunk (``chunk_kib`` / ``flu
 from __future__ import annotations
 
 import importlib
-import sys
 from pathlib import Path
 
 from uav_coverage_core.bags import MissionBagWriter, qos_profile
 from uav_coverage_core.bags.typestore import mission_typestore
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from .events import NO_SUB_EVENTS
-from .params import Param, ParamError, declare_all
+from .params import Param, ParamError, declare_all, run_node
 
 # Mission topics recorded from the start: name -> (type, latched by its publisher)
 MISSION_TOPICS = {
@@ -127,24 +124,7 @@ class RecorderNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = RecorderNode()
-        rclpy.spin(node)
-    except ParamError as e:
-        rclpy.logging.get_logger("recorder_node").error(str(e))
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if code:
-        sys.exit(code)
+    run_node(RecorderNode, "recorder_node", args)
 
 
 if __name__ == "__main__":

@@ -24,18 +24,16 @@ takes its UAV's cells from it. Publishes, relative to the namespace:
 from __future__ import annotations
 
 import dataclasses
-import sys
 import time
 
 import rclpy
 from geometry_msgs.msg import PointStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from std_msgs.msg import Bool, Int32
 from uav_coverage_msgs.msg import AgentStates
 from uav_coverage_msgs.srv import FailUav
-from uav_coverage_sim.params import Param, ParamError, declare_all
+from uav_coverage_sim.params import Param, ParamError, declare_all, run_node
 
 from .commands import AUTOPILOTS
 from .config import MODES, BridgeConfig, ConfigError
@@ -207,24 +205,7 @@ class BridgeNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = BridgeNode()
-        rclpy.spin(node)
-    except ParamError as e:
-        rclpy.logging.get_logger("mavlink_bridge").error(str(e))
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if code:
-        sys.exit(code)
+    run_node(BridgeNode, "mavlink_bridge", args)
 
 
 if __name__ == "__main__":

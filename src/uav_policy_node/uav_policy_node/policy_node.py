@@ -13,11 +13,8 @@ from __future__ import annotations
 
 import math
 import statistics
-import sys
 import time
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from uav_coverage_msgs.msg import ActionValue, AgentStates, Intent, Rejection
@@ -26,7 +23,7 @@ from uav_coverage_core.planners.registry import planner_names
 from uav_coverage_core.world.grid import index_cell
 from uav_coverage_sim.events import NO_PUB_EVENTS, NO_SUB_EVENTS
 from uav_coverage_sim.intent_cdr import read_intent
-from uav_coverage_sim.params import Param, ParamError, declare_all
+from uav_coverage_sim.params import Param, ParamError, declare_all, run_node
 
 from .backend import make_backend
 from .chain import Choice, IntentChain
@@ -163,23 +160,7 @@ class PolicyNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = PolicyNode()
-        rclpy.spin(node)
-    except ParamError as e:
-        rclpy.logging.get_logger("policy_node").error(str(e))
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if code:
-        sys.exit(code)
+    run_node(PolicyNode, "policy_node", args)
 
 
 if __name__ == "__main__":
