@@ -5,7 +5,8 @@ real DDS (a domain of the test's own, LOCALHOST discovery):
   candidate values and reasons; the mission flies as the expert flies it headless;
 * ``--policy greedy --mavlink udpout:127.0.0.1:PORT``: one bridge_node per UAV (UAV i on
   PORT + i) against the test autopilots of tests/mavlink_peer.py, which receive a setpoint on
-  the centre of every cell of their UAV's path.
+  the centre of every cell of their UAV's path; with ``--wait-for-arrival`` the simulator
+  holds every round until both (slow) vehicles have reached their cells.
 """
 import json
 import math
@@ -124,14 +125,17 @@ def test_ros_llm_expert_runs_one_teacher_node_and_records_its_bag(tmp_path):
     assert wall < 60, f"the mission took {wall:.1f} s"
 
 
-def start_peers(n: int):
-    """``n`` ArduPilot test autopilots on consecutive UDP ports base + uav id."""
+def start_peers(n: int, homes=None, **peer_args):
+    """``n`` ArduPilot test autopilots on consecutive UDP ports base + uav id (``homes[uid]``:
+    UAV uid's home (lat, lon) [deg]; ``peer_args``: more AutopilotPeer settings)."""
     for _ in range(20):
         base = random.randrange(41000, 60000)
         peers = []
         try:
             for uid in range(n):
-                peers.append(AutopilotPeer(base + uid, "ardupilot", seed=uid))
+                if homes is not None:
+                    peer_args["home"] = homes[uid]
+                peers.append(AutopilotPeer(base + uid, "ardupilot", seed=uid, **peer_args))
         except OSError:
             for p in peers:
                 p.sock.close()
@@ -176,6 +180,56 @@ def test_ros_mavlink_starts_one_bridge_per_uav_and_every_cell_is_sent(tmp_path):
     assert wall < 60, f"the mission took {wall:.1f} s"
 
 
+SLOW_MPS = 8.0       # [m/s] the test vehicles' speed with --wait-for-arrival
+TOLERANCE_M = 1.0    # [m] the bridges' arrival_tolerance_m (bridge.yaml's default)
+
+
+def test_ros_mavlink_wait_for_arrival_holds_every_round_for_the_vehicles(tmp_path):
+    w, h = 8, 6
+    homes = [cell_latlon(ORIGIN, CELL_M, HEADING, 0, 0),
+             cell_latlon(ORIGIN, CELL_M, HEADING, w - 1, h - 1)]   # each on its start cell
+    base, peers = start_peers(2, homes=homes, speed_mps=SLOW_MPS)
+    params = {"origin_lat": ORIGIN[0], "origin_lon": ORIGIN[1], "cell_size_m": CELL_M,
+              "heading_deg": HEADING, "altitude_m": ALT, "command_timeout_s": 0.3,
+              "arrival_tolerance_m": TOLERANCE_M}
+    flags = [x for k, v in params.items() for x in ("--mavlink-param", f"{k}={v}")]
+    try:
+        out, proc, wall = run_cli(tmp_path, "slow2", w, h, "--policy", "greedy", "--mavlink",
+                                  f"udpout:127.0.0.1:{base}", *flags, "--mavlink-linger", "1",
+                                  "--wait-for-arrival")
+    finally:
+        for p in peers:
+            p.stop()
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "reached tau=0.95" in proc.stdout and "0 violations" in proc.stdout, proc.stdout
+    s = json.loads((out / "summary.json").read_text())
+    assert s["reached"] and s["violations"] == NO_VIOLATIONS and not s["ros"]["missing"]
+    sim_log = (out / "logs" / "sim.log").read_text()
+    assert "wait_for_arrival:=true" in sim_log and "did not reach" not in sim_log, sim_log[-3000:]
+    cells = {int(u): {t: (x, y) for t, x, y in tr} for u, tr in s["trajectories"].items()}
+    rec = read_mission(out / "bag")
+    statuses = {m.step: m.status for m in rec.steps if m.status is not None}
+    n = s["steps_run"]
+    assert sorted(statuses) == list(range(n + 1))
+    # round k (state k out -> state k+1 out) lasts until both vehicles reached their cells of
+    # state k: at least the flight from cell k-1 (k = 0: the climb) less twice the tolerance
+    for k in range(n):
+        if k == 0:
+            need_m = ALT - TOLERANCE_M
+        else:
+            need_m = max(CELL_M * math.dist(c[k - 1], c[k]) for c in cells.values())
+            need_m -= 2 * TOLERANCE_M
+        took_s = statuses[k + 1].round_time_ms / 1e3
+        assert took_s >= need_m / SLOW_MPS - 0.02, (k, took_s, need_m)
+    moved = sum(1 for k in range(1, n) if any(c[k - 1] != c[k] for c in cells.values()))
+    assert moved >= n // 2, (moved, n)          # the rounds were held for real flights
+    for uid, peer in enumerate(peers):          # and every vehicle is on its last cell
+        last = cell_latlon(ORIGIN, CELL_M, HEADING, *cells[uid][n])
+        assert distance_m(tuple(peer.pos[:2]), last) < TOLERANCE_M + 0.1
+    assert _processes_mentioning(str(out)) == []
+    assert wall < 60, f"the mission took {wall:.1f} s"
+
+
 def test_mavlink_flag_errors_exit_2_before_any_node(tmp_path):
     sc = tmp_path / "one.yaml"
     sc.write_text(SCENARIO.format(name="one", w=6, h=5, x1=5, y1=4))
@@ -185,7 +239,10 @@ def test_mavlink_flag_errors_exit_2_before_any_node(tmp_path):
              (["--ros", "--mavlink", "udp:a:1,udp:b:2,udp:c:3"], "3 connections for 2 UAVs"),
              (["--ros", "--mavlink", "udpout:h:1", "--mavlink-param", "uav_id=3"],
               "set per UAV"),
-             (["--ros", "--mavlink-linger", "3"], "--mavlink-linger is for --mavlink only")]
+             (["--ros", "--mavlink-linger", "3"], "--mavlink-linger is for --mavlink only"),
+             (["--ros", "--wait-for-arrival"], "--wait-for-arrival is for --mavlink only"),
+             (["--ros", "--mavlink", "udpout:h:1", "--mavlink-param", "mode=mission",
+               "--wait-for-arrival"], "needs the bridges in guided mode")]
     for args, needle in cases:
         out = tmp_path / "x"
         r = subprocess.run([sys.executable, "-m", "uav_coverage_core.cli.main", "run",

@@ -17,3 +17,6 @@
     start_settle_s: 0.5       # [s] extra wait once they are all matched
     linger_s: -1.0            # [s] after the mission: exit after this long; -1: keep serving
     status_file: ""           # [path] JSON progress file for supervisors without ROS; "": none
+    wait_for_arrival: false   # [-] also wait each round for the vehicles (MAVLink bridges'
+                              #     /uavN/arrived_step) to reach their cells
+    arrival_timeout_s: 30.0   # [s] then go on without the vehicles not there yet

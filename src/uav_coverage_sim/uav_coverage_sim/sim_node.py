@@ -4,10 +4,14 @@ Each round: publish ``/swarm/state`` for step t, collect one ``Intent`` per aliv
 ``/swarm/intents`` until ``intent_deadline_s`` (a UAV without one stays and is reported in
 ``/swarm/status.missing``), send a ``Rejection`` to ``/uavN/rejection`` for every intent that
 breaks a rule and wait for its new decision (at most ``max_retries`` times, then it stays),
-then step the world and publish t+1. Failures and joins asked through ``/swarm/fail_uav`` and
-``/swarm/add_uav`` take effect at the next step boundary. When the mission is done the final
-state (empty decision order) and status (done) go out and the node keeps serving until it is
-shut down, or for ``linger_s`` seconds.
+then step the world and publish t+1. With ``wait_for_arrival`` (MAVLink bridges flying the
+moves) the round also waits until every alive UAV's vehicle has reached its cell of step t
+(``/uavN/arrived_step`` >= t, see ``arrival``) or ``arrival_timeout_s`` after state t went out
+(a warning names the UAVs that did not arrive), so the swarm advances at the vehicles' speed.
+Failures and joins asked through ``/swarm/fail_uav`` and ``/swarm/add_uav`` take effect at
+the next step boundary. When the mission is done the final state (empty decision order) and
+status (done) go out and the node keeps serving until it is shut down, or for ``linger_s``
+seconds.
 
 Topic names are absolute: the simulator serves the whole swarm. Rules live in the core
 (``World``) and in ``lockstep.Round``; this file only wires them to ROS.
@@ -33,6 +37,7 @@ from visualization_msgs.msg import MarkerArray
 from uav_coverage_core.world.world import World
 
 from . import messages
+from .arrival import Arrivals, subscribe_flags
 from .events import NO_PUB_EVENTS, NO_SUB_EVENTS
 from .intent_cdr import read_intent
 from .lockstep import Round, apply_fail, apply_join, stale_conflict
@@ -65,6 +70,10 @@ PARAMS = (
           "shut down", -1.0, 3600.0),
     Param("status_file", "", "path", "if set, a JSON file rewritten every step (step, coverage, "
           "done, ...) for supervisors without ROS"),
+    Param("wait_for_arrival", False, "-", "a round also waits until every alive UAV's vehicle "
+          "reached its cell (/uavN/arrived_step of its MAVLink bridge)"),
+    Param("arrival_timeout_s", 30.0, "s", "with wait_for_arrival: go on without the vehicles "
+          "not there this long after the state went out", 0.1, 3600.0),
 )
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -119,8 +128,12 @@ class SimNode(Node):
                            if self.p["publish_markers"] else None)
         self.reject_pubs: dict[int, object] = {}
         joins = {e.join.id for e in self.world.scenario.events if e.join is not None}
+        self.arrivals = Arrivals()
+        self.arrival_subs: dict[int, tuple] = {}
+        self.arrival_timer = None      # set while a closed round waits for the vehicles
         for uid in sorted(set(self.world.uavs) | joins):   # up front, so recorders find them
             self._rejection_pub(uid)
+            self._watch_arrival(uid)
         # raw: only step, id, cell and attempt are read (intent_cdr), not every candidate's value
         self.intent_sub = self.create_subscription(Intent, "/swarm/intents", self._on_intent,
                                                    INTENTS, raw=True,
@@ -153,6 +166,12 @@ class SimNode(Node):
             self.reject_pubs[uid] = self._publisher(Rejection, f"{uav_namespace(uid)}/rejection",
                                                     RELIABLE)
         return self.reject_pubs[uid]
+
+    def _watch_arrival(self, uid: int) -> None:
+        """With wait_for_arrival: subscribe UAV ``uid``'s bridge flags (latched, as published)."""
+        if self.p["wait_for_arrival"] and uid not in self.arrival_subs:
+            self.arrival_subs[uid] = subscribe_flags(self, uid, uav_namespace(uid), self.arrivals,
+                                                     self._on_arrival, LATCHED, NO_SUB_EVENTS)
 
     def _on_start_check(self) -> None:
         n_alive = len(self.world.alive_ids())
@@ -244,6 +263,34 @@ class SimNode(Node):
                 self._send_rejection(c, r.step)
             self.deadline.reset()
             return
+        if not self.p["wait_for_arrival"] or not self.arrivals.waiting(r.step, r.order):
+            self._end_round()
+            return
+        left = self.p["arrival_timeout_s"] - (time.perf_counter() - self.last_state_t)
+        self.arrival_timer = self.create_timer(max(left, 1e-4), self._on_arrival_timeout)
+
+    def _on_arrival(self) -> None:
+        r = self.round
+        if self.arrival_timer is not None and not self.arrivals.waiting(r.step, r.order):
+            self._end_round()
+
+    def _on_arrival_timeout(self) -> None:
+        r = self.round
+        if r is None or self.arrival_timer is None:
+            return
+        late = self.arrivals.waiting(r.step, r.order)
+        if late:
+            self.get_logger().warning(
+                f"step {r.step}: the vehicle(s) of UAV(s) {late} did not reach their cells "
+                f"within {self.p['arrival_timeout_s']:g} s; the swarm goes on without them")
+        self._end_round()
+
+    def _end_round(self) -> None:
+        """The round is closed (and the vehicles are there): step the world, publish t+1."""
+        if self.arrival_timer is not None:
+            self.destroy_timer(self.arrival_timer)
+            self.arrival_timer = None
+        r = self.round
         self.world.apply(r.moves())
         self.prev_missing, self.prev_rejected = set(r.missing), set(r.rejected)
         self.round = None
@@ -273,6 +320,7 @@ class SimNode(Node):
                 result = apply_join(self.world, int(q.uav_id), int(q.radius), start)
                 if result["success"]:
                     self._rejection_pub(int(q.uav_id))
+                    self._watch_arrival(int(q.uav_id))
             self.get_logger().info(result["message"])
             p.resolve(**result)
 

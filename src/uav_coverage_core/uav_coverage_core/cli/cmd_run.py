@@ -48,11 +48,14 @@ its own bag into teacher_bags/ (bag/ holds the whole mission as the recorder saw
 --mavlink (with --ros) also flies every UAV through a MAVLink autopilot (ArduPilot GUIDED or
 PX4 OFFBOARD, e.g. SITL): one uav_mavlink_bridge bridge_node per UAV, started next to the
 policy nodes; the grid's place on Earth, the autopilot and the altitude come from the
-bridge's config/bridge.yaml, or --mavlink-param NAME=VALUE.
+bridge's config/bridge.yaml, or --mavlink-param NAME=VALUE. The simulator does not wait for
+the vehicles unless --wait-for-arrival is given: then every round lasts until each vehicle
+has reached its cell.
 """
 
 LLM_POLICY = "llm"
 MAVLINK_LINGER_S = 10
+ARRIVAL_TIMEOUT_S = 30.0   # [s] --wait-for-arrival: the simulator's arrival_timeout_s
 
 
 def _non_negative(text: str) -> int:
@@ -131,6 +134,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      help="seconds the bridges stay up after the mission, for the vehicles "
                           "to fly the cells still queued (default: %d; Ctrl-C ends it "
                           "early)" % MAVLINK_LINGER_S)
+    mav.add_argument("--wait-for-arrival", action="store_true", default=None,
+                     help="the simulator waits each round until every UAV's vehicle has "
+                          "reached its cell (within the bridges' arrival_tolerance_m; at most "
+                          "%g s a round, then a warning names the late ones), so the swarm "
+                          "advances at the vehicles' speed; guided mode only "
+                          "(default: it does not wait)" % ARRIVAL_TIMEOUT_S)
 
 
 def load(args: argparse.Namespace):
@@ -233,7 +242,8 @@ def check_mavlink(args: argparse.Namespace, scenario) -> None:
     """Check the --mavlink flags against the scenario's UAVs (every UAV gets a connection)
     and set ``args.mavlink_params`` ({name: value text}) and ``args.mavlink_linger`` [s]."""
     extra = [f for f, v in (("--mavlink-param", args.mavlink_param),
-                            ("--mavlink-linger", args.mavlink_linger)) if v is not None]
+                            ("--mavlink-linger", args.mavlink_linger),
+                            ("--wait-for-arrival", args.wait_for_arrival)) if v is not None]
     if args.mavlink is None:
         if extra:
             raise CliError(f"{extra[0]} is for --mavlink only (give --ros --mavlink CONNECTION)")
@@ -251,6 +261,10 @@ def check_mavlink(args: argparse.Namespace, scenario) -> None:
         if name.strip() in ("uav_id", "connection"):
             raise CliError(f"--mavlink-param {name.strip()}: it is set per UAV from --mavlink")
         params[name.strip()] = value.strip()
+    if args.wait_for_arrival and params.get("mode") == "mission":
+        raise CliError("--wait-for-arrival needs the bridges in guided mode: in mission mode "
+                       "the path is flown after the mission (drop --mavlink-param mode=mission "
+                       "or --wait-for-arrival)")
     ids = sorted({u.id for u in scenario.uavs} | {e.join.id for e in scenario.events if e.join})
     try:
         connections(args.mavlink, ids)
@@ -262,7 +276,7 @@ def check_mavlink(args: argparse.Namespace, scenario) -> None:
 
 def handle(args: argparse.Namespace) -> int:
     scenario = load(args)
-    for flag in ("mavlink", "mavlink_param", "mavlink_linger"):
+    for flag in ("mavlink", "mavlink_param", "mavlink_linger", "wait_for_arrival"):
         if not hasattr(args, flag):
             setattr(args, flag, None)   # a Namespace made without these flags
     check_mavlink(args, scenario)

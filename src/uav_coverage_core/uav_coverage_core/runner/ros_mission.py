@@ -27,7 +27,8 @@ reason, ``teacher_traces.jsonl``; its costs in summary.json's ``teacher`` sectio
 
 ``--policy llm`` deadlines: ``teacher_deadlines``. With ``--mavlink`` the simulator does not
 wait for the vehicles: the bridges stay up ``bridge_linger_s`` after the mission, for the
-vehicles to fly the cells still queued.
+vehicles to fly the cells still queued; with ``--wait-for-arrival`` too it does (its
+``wait_for_arrival``: a round lasts until every vehicle has reached its cell).
 """
 from __future__ import annotations
 
@@ -288,9 +289,12 @@ class RosMission:
 
 
 def mission_timeout_s(max_steps: int, deadline_s: float, max_retries: int,
-                      step_period_s: float, start_s: float = 60.0) -> float:
-    """An upper bound [s] on a mission's wall time: every round at its longest."""
-    return start_s + max_steps * (max(deadline_s * (1 + max_retries), step_period_s) + 0.2)
+                      step_period_s: float, start_s: float = 60.0,
+                      arrival_timeout_s: float = 0.0) -> float:
+    """An upper bound [s] on a mission's wall time: every round at its longest (with the
+    simulator's ``wait_for_arrival``: at least its ``arrival_timeout_s`` [s])."""
+    rounds = max(deadline_s * (1 + max_retries), step_period_s, arrival_timeout_s)
+    return start_s + max_steps * (rounds + 0.2)
 
 
 def _replace_bag(bag: Path) -> None:
@@ -318,14 +322,18 @@ def mission_of(args, flown: Path, out: Path, ids: tuple[int, ...]) -> RosMission
     if getattr(args, "mavlink", None):
         extra.update(mavlink=args.mavlink, mavlink_params=getattr(args, "mavlink_params", {}),
                      bridge_linger_s=float(getattr(args, "mavlink_linger", None) or 0.0))
+        if getattr(args, "wait_for_arrival", None):
+            from ..cli.cmd_run import ARRIVAL_TIMEOUT_S
+            extra["sim_params"] = {"wait_for_arrival": True,
+                                   "arrival_timeout_s": ARRIVAL_TIMEOUT_S}
     return RosMission(flown, out, policy=args.policy, uav_ids=ids, **extra)
 
 
 def run_ros_mission(args) -> int:
     """The ``uav-coverage run --ros`` handler (``args``: scenario, policy, out, seed,
     max_steps, quiet; llm_backend, llm_model, llm_base_url, llm_cache for --policy llm;
-    mavlink, mavlink_params, mavlink_linger). Returns the exit status: 0 when the mission ran
-    (whether or not it reached tau), 1 when it could not run."""
+    mavlink, mavlink_params, mavlink_linger, wait_for_arrival). Returns the exit status: 0
+    when the mission ran (whether or not it reached tau), 1 when it could not run."""
     from ..cli.cmd_run import load, report_line, teacher_line
     from ..scenario.loader import save_scenario
     from ..workspace import WorkspaceError
@@ -362,9 +370,10 @@ def run_ros_mission(args) -> int:
             mission.start()
             if bar is not None:
                 bar.set_postfix_str(f"domain {mission.domain.id}: starting nodes")
+            arrival = mission.sim_params.get("arrival_timeout_s", 0.0)
             mission.wait_done(mission_timeout_s(scenario.max_steps, mission.deadline_s,
-                                                mission.max_retries, mission.step_period_s),
-                              progress)
+                                                mission.max_retries, mission.step_period_s,
+                                                arrival_timeout_s=arrival), progress)
             time.sleep(0.5)   # the recorder takes the final state and status
             wall_s = time.monotonic() - t0
             mission.linger_bridges(say)
