@@ -8,10 +8,10 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
+from ros_helpers import processes_mentioning
 from uav_coverage_core.bags.reader import read_mission
 from uav_coverage_core.planners.greedy import GreedyPlanner
 from uav_coverage_core.runner.headless import run_mission, summary
@@ -37,16 +37,6 @@ uavs:
 """
 
 
-def _processes_mentioning(text: str) -> list[str]:
-    found = []
-    for pid in filter(str.isdigit, os.listdir("/proc")):
-        try:
-            cmd = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
-        except OSError:
-            continue
-        if text in cmd and int(pid) != os.getpid():
-            found.append(f"{pid}: {cmd[:200]}")
-    return found
 
 
 @pytest.fixture(scope="module")
@@ -130,7 +120,7 @@ def test_bag_holds_every_step_states_and_intents(flown):
 def test_no_process_left_behind(flown):
     out, proc, _, _ = flown
     assert proc.returncode == 0, proc.stderr
-    assert _processes_mentioning(str(out)) == []
+    assert processes_mentioning(str(out)) == []
 
 
 def test_ctrl_c_stops_every_node_and_closes_the_bag(tmp_path):
@@ -156,7 +146,7 @@ def test_ctrl_c_stops_every_node_and_closes_the_bag(tmp_path):
                 pass
             time.sleep(0.02)
         assert step >= 5 and proc.poll() is None, "the mission did not get going"
-        assert len(_processes_mentioning(str(out))) >= 3      # sim, policy node, recorder
+        assert len(processes_mentioning(str(out))) >= 3      # sim, policy node, recorder
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=40)
     finally:
@@ -164,7 +154,7 @@ def test_ctrl_c_stops_every_node_and_closes_the_bag(tmp_path):
             proc.kill()
         domain.release()
     assert proc.returncode == 130 and "interrupted" in err, err
-    assert _processes_mentioning(str(out)) == []
+    assert processes_mentioning(str(out)) == []
     assert (out / "bag" / "metadata.yaml").is_file()
     rec = read_mission(out / "bag")
     assert len(rec.steps) >= 5 and not rec.recovered

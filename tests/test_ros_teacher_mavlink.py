@@ -22,6 +22,7 @@ import pytest
 from geodesy_ref import cell_latlon, distance_m
 from mavlink_harness import ALT, CELL_M, HEADING, ORIGIN, dedup, setpoint_cells
 from mavlink_peer import AutopilotPeer
+from ros_helpers import processes_mentioning
 from uav_coverage_core.bags.reader import read_mission
 from uav_coverage_core.planners.registry import make_planner
 from uav_coverage_core.runner.headless import run_mission, summary
@@ -44,16 +45,6 @@ uavs:
 """
 
 
-def _processes_mentioning(text: str) -> list[str]:
-    found = []
-    for pid in filter(str.isdigit, os.listdir("/proc")):
-        try:
-            cmd = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
-        except OSError:
-            continue
-        if text in cmd and int(pid) != os.getpid():
-            found.append(f"{pid}: {cmd[:200]}")
-    return found
 
 
 def run_cli(tmp_path: Path, name: str, w: int, h: int, *args, timeout_s: float = 90):
@@ -121,7 +112,7 @@ def test_ros_llm_expert_runs_one_teacher_node_and_records_its_bag(tmp_path):
     # the expert teacher over ROS flies exactly as the expert planner headless
     head = summary(run_mission(load_scenario(out / "scenario.yaml"), make_planner("expert")))
     assert s["trajectories"] == head["trajectories"] and s["steps"] == head["steps"]
-    assert _processes_mentioning(str(out)) == []
+    assert processes_mentioning(str(out)) == []
     assert wall < 60, f"the mission took {wall:.1f} s"
 
 
@@ -176,7 +167,7 @@ def test_ros_mavlink_starts_one_bridge_per_uav_and_every_cell_is_sent(tmp_path):
         assert {sp["mode"] for sp in peer.setpoints} == {"GUIDED"}
         last = cell_latlon(ORIGIN, CELL_M, HEADING, *path[-1])
         assert distance_m(tuple(peer.pos[:2]), last) < 1.0      # flown to its last cell
-    assert _processes_mentioning(str(out)) == []
+    assert processes_mentioning(str(out)) == []
     assert wall < 60, f"the mission took {wall:.1f} s"
 
 
@@ -226,7 +217,7 @@ def test_ros_mavlink_wait_for_arrival_holds_every_round_for_the_vehicles(tmp_pat
     for uid, peer in enumerate(peers):          # and every vehicle is on its last cell
         last = cell_latlon(ORIGIN, CELL_M, HEADING, *cells[uid][n])
         assert distance_m(tuple(peer.pos[:2]), last) < TOLERANCE_M + 0.1
-    assert _processes_mentioning(str(out)) == []
+    assert processes_mentioning(str(out)) == []
     assert wall < 60, f"the mission took {wall:.1f} s"
 
 

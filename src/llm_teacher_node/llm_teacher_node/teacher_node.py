@@ -29,7 +29,7 @@ from typing import Optional
 import rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from uav_coverage_msgs.msg import ActionValue, AgentStates, Intent, MissionStatus, Rejection
+from uav_coverage_msgs.msg import AgentStates, Intent, MissionStatus, Rejection
 
 from uav_coverage_core.bags.typestore import INTENT_TOPIC, STATE_TOPIC, STATUS_TOPIC
 from uav_coverage_core.teacher.factory import teacher_report
@@ -38,6 +38,7 @@ from uav_coverage_sim.params import ParamError, declare_all, run_node
 from uav_coverage_sim.recorder_node import interface_msg_dir
 from uav_coverage_sim.sim_node import uav_namespace
 from uav_policy_node.chain import Choice, IntentChain
+from uav_policy_node.intent_msg import intent_msg
 
 from .correction import CorrectingPlanner, conflict_of
 from .params import PARAMS, build_teacher, declare_uav_ids
@@ -181,19 +182,7 @@ class TeacherNode(Node):
             self.timer.cancel()
 
     def _publish(self, uid: int, choice: Choice) -> None:
-        d = choice.decision
-        msg = Intent()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = "map"
-        msg.step = choice.step
-        msg.uav_id = uid
-        msg.x, msg.y = int(d.cell[0]), int(d.cell[1])
-        msg.attempt = min(choice.attempt, 255)
-        msg.source = d.values.source
-        msg.decision_time_ms = float(choice.decision_time_ms)
-        msg.values = [ActionValue(x=int(c[0]), y=int(c[1]),
-                                  score=float(s) if math.isfinite(s) else 0.0, reason=str(r))
-                      for c, s, r in zip(d.values.cells, d.values.scores, d.values.reasons)]
+        msg = intent_msg(choice, uid, self.get_clock().now().to_msg())
         self.intent_pub.publish(msg)
         self._log_call(uid, choice)
 

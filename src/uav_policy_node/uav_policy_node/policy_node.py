@@ -11,13 +11,12 @@ blocked cells.
 """
 from __future__ import annotations
 
-import math
 import statistics
 import time
 
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from uav_coverage_msgs.msg import ActionValue, AgentStates, Intent, Rejection
+from uav_coverage_msgs.msg import AgentStates, Intent, Rejection
 
 from uav_coverage_core.planners.registry import planner_names
 from uav_coverage_core.world.grid import index_cell
@@ -27,6 +26,7 @@ from uav_coverage_sim.params import Param, ParamError, declare_all, run_node
 
 from .backend import make_backend
 from .chain import Choice, IntentChain
+from .intent_msg import intent_msg
 
 PARAMS = (
     Param("uav_id", -1, "-", "the id of the UAV this node flies (required)", -1, 2**31 - 1),
@@ -135,23 +135,11 @@ class PolicyNode(Node):
         if choice is None:
             return
         self.timer.cancel()
-        d = choice.decision
-        msg = Intent()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = "map"
-        msg.step = choice.step
-        msg.uav_id = self.uav_id
-        msg.x, msg.y = int(d.cell[0]), int(d.cell[1])
-        msg.attempt = min(choice.attempt, 255)
-        msg.source = d.values.source
-        msg.decision_time_ms = float(choice.decision_time_ms)
-        msg.values = [ActionValue(x=int(c[0]), y=int(c[1]),
-                                  score=float(s) if math.isfinite(s) else 0.0, reason=str(r))
-                      for c, s, r in zip(d.values.cells, d.values.scores, d.values.reasons)]
+        msg = intent_msg(choice, self.uav_id, self.get_clock().now().to_msg())
         self.intent_pub.publish(msg)
         self.times_ms.append(choice.decision_time_ms)
         self.get_logger().debug(f"step {choice.step} attempt {choice.attempt}: -> "
-                                f"{d.cell} in {choice.decision_time_ms:.2f} ms")
+                                f"{choice.decision.cell} in {choice.decision_time_ms:.2f} ms")
         if len(self.times_ms) % LOG_EVERY == 1:
             self.get_logger().info(
                 f"step {choice.step}: decision {choice.decision_time_ms:.2f} ms (median "

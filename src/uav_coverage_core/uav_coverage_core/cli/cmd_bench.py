@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from .cmd_run import _positive
 from .errors import CliError
 
 HELP = "run a benchmark suite: latency, perf or the paper's experiments"
@@ -35,16 +36,6 @@ examples:
   uav-coverage bench --suite paper --quick --out /tmp/paper-quick
   uav-coverage bench --suite paper --out reports/paper --model models/student.onnx
 """
-
-
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -58,21 +58,21 @@ MAVLINK_LINGER_S = 10
 ARRIVAL_TIMEOUT_S = 30.0   # [s] --wait-for-arrival: the simulator's arrival_timeout_s
 
 
-def _non_negative(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
+def _at_least(minimum: int):
+    """An argparse ``type``: a whole number >= ``minimum``, else a message saying so."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
+        return value
+    return parse
 
 
-def _positive(text: str) -> int:
-    value = _non_negative(text)
-    if value == 0:
-        raise argparse.ArgumentTypeError("must be >= 1, got 0")
-    return value
+_non_negative = _at_least(0)   # shared with cmd_collect and cmd_bench
+_positive = _at_least(1)
 
 
 def _seconds(text: str) -> float:
