@@ -80,8 +80,7 @@ def test_hand_made_snapshot_features():
     assert a[:, A["occupied"]].sum() == 0                                   # UAV 2 is far
     # next cells of the others: (2,1) (claimed) and (4,4) (undecided, current)
     assert a[:, A["near_uav"]].tolist() == [0, 1, 1, 0, 1, 1, 0, 0, 0]
-    assert a[i22, A["uav_dist"]] == pytest.approx(1 / 8)
-    assert a[i03, A["uav_dist"]] == pytest.approx(2 / 8)
+    assert a[:, A["plan_steps"]].sum() == 0                              # no plan given
     # (1,1): footprint x0..2 y0..2 holds uncovered (0,0) (1,0) (2,0); (1,0) (2,0) lie in the
     # claimed footprint of (2,1); 6 of its 9 free cells are covered
     assert a[i11, A["gain"]] == pytest.approx(3 / 9)
@@ -93,7 +92,11 @@ def test_hand_made_snapshot_features():
     assert a[i03, A["uncovered_dist"]] == pytest.approx(1 / 8)
     assert a[stay, A["gain"]] == 0 and a[stay, A["overlap"]] == 1
     assert a[stay, A["uncovered_dist"]] == pytest.approx(2 / 8)
-    assert a[stay, A["frontier"]] == pytest.approx(6 / 9)        # rows 1 and 3 of its box
+    # stay at (1,2): box x0..2 y1..3 holds no cell still to cover: the boundary is unchanged;
+    # (1,1): its one new cell (0,0) has the grid edge left and above, (1,0) (claimed) right and
+    # (0,1) covered below -> 4 boundary edges go, none comes: -4 / (4 * 3)
+    assert a[stay, A["compactness"]] == 0
+    assert a[i11, A["compactness"]] == pytest.approx(-4 / 12)
     assert a[:, A["obstacle"]].tolist() == [0, 0, 1, 0, 0, 0, 0, 0, 0]     # (3,0) next to (2,1)
 
     np.testing.assert_allclose(f.global_ctx, [6 / 50, 5 / 50, 3 / 8, 20 / 28, 1 / 3, 2 / 30],

@@ -19,7 +19,7 @@ import torch
 
 from uav_coverage_core.bags.reader import iter_decisions, read_mission
 from uav_coverage_core.cli.main import main
-from uav_coverage_core.features.encoder import encode
+from uav_coverage_core.features.encoder import FEATURE_VERSION, encode
 from uav_coverage_core.features.onnx_io import META_FEATURE_VERSION, META_TRAINING_DATA
 from uav_coverage_core.learning import dataset as ds
 from uav_coverage_core.learning.config import TrainArgs
@@ -28,6 +28,7 @@ from uav_coverage_core.learning.train import (CSV_FIELDS, load_checkpoint,
                                               model_from_checkpoint, train)
 from uav_coverage_core.planners.base import ActionValues, blocked_cells, choose, decide_team
 from uav_coverage_core.planners.greedy import GreedyPlanner
+from uav_coverage_core.planners.plan_tracker import PlanTracker
 from uav_coverage_core.planners.student import StudentPlanner
 from uav_coverage_core.runner.collect import CollectConfig, collect
 from uav_coverage_core.scenario.model import Scenario, UavSpec
@@ -78,8 +79,10 @@ def test_encoded_rows_equal_the_encoder_and_the_cache_is_reused(data_dir, monkey
     ep = eps[0]
     rows = list(iter_decisions(read_mission(data_dir / ep.episode_id)))
     assert len(rows) == ep.rows
+    plan = PlanTracker()                            # the flying student's plan, replayed
     for r, row in enumerate(rows):
-        f, g = encode(row.snapshot, row.uav_id, row.claimed), ep.features(r)
+        steps = plan.costs(row.snapshot, row.uav_id, row.claimed)
+        f, g = encode(row.snapshot, row.uav_id, row.claimed, steps), ep.features(r)
         for name in ("spatial", "agents", "agent_mask", "actions", "action_mask",
                      "global_ctx"):
             np.testing.assert_array_equal(getattr(f, name), getattr(g, name), err_msg=name)
@@ -166,7 +169,7 @@ def test_cli_run_writes_checkpoints_logs_metrics_curves_and_model(cli_run):
 def test_exported_model_flies_valid_decisions(cli_run):
     planner = StudentPlanner(cli_run / "student.onnx", watch=False)
     summary = json.loads(planner.metadata[META_TRAINING_DATA])
-    assert summary["train"]["rows"] > 0 and summary["feature_version"] == 1
+    assert summary["train"]["rows"] > 0 and summary["feature_version"] == FEATURE_VERSION
     model = model_from_checkpoint(load_checkpoint(cli_run / "checkpoints" / "best.pt"))
     torch_planner = TorchStudentPlanner(model)
     world, snap = _snapshot(seed=4)
@@ -190,7 +193,7 @@ def test_export_command_writes_the_best_model(cli_run, tmp_path, capsys):
     assert main(["export", str(cli_run), "--out", str(out)]) == 0
     a = StudentPlanner(out, watch=False)
     b = StudentPlanner(cli_run / "student.onnx", watch=False)
-    assert a.metadata[META_FEATURE_VERSION] == "1"
+    assert a.metadata[META_FEATURE_VERSION] == str(FEATURE_VERSION)
     data = json.loads(a.metadata[META_TRAINING_DATA])
     assert data["run"] == str(cli_run) and data["train"]["episodes"] >= 1
     _, snap = _snapshot(seed=2)

@@ -5,7 +5,8 @@ eager (1 thread), in one run, on a real encoded decision at G = 35, N = 8, K = 4
   onnx_ms      median ``session.run`` of the exported model (the planner's session) [ms]
   torch_ms     median forward of the same network (same architecture), torch eager [ms]
   speedup      torch_ms / onnx_ms
-  encode_ms    median feature encoding + batching of the decision (numpy) [ms]
+  encode_ms    median feature encoding + batching of the decision (numpy, lane plan kept) [ms]
+  plan_ms      median time to make a fresh lane plan (once a mission, and per replan) [ms]
   decision_ms  median ``StudentPlanner.score`` (file check, encode, run, map to Q) [ms]
   model        the file timed, or ``"untrained"`` (a fresh export of the default config)
   model_bytes, params, grid, agents, actions, runs, targets (ONNX <= 1.5 ms, >= 2x) and
@@ -80,6 +81,7 @@ def run_latency(onnx_path: Optional[str] = None, d: int = 64, runs: int = 300,
     from uav_coverage_core.features.onnx_io import INPUT_NAMES, META_MODEL_CONFIG
     from uav_coverage_core.learning.export import export_onnx
     from uav_coverage_core.learning.model import ModelConfig, StudentNet, count_parameters
+    from uav_coverage_core.planners.plan_tracker import PlanTracker
     from uav_coverage_core.planners.student import StudentPlanner
 
     snap, uav, claimed = _decision(grid, agents)
@@ -110,13 +112,18 @@ def run_latency(onnx_path: Optional[str] = None, d: int = 64, runs: int = 300,
         for _ in range(blocks):
             t_ms.append(_median_ms(torch_call, max(runs // blocks, 1), warmup))
             o_ms.append(_median_ms(onnx_call, max(runs // blocks, 1), warmup))
-        encode_ms = _median_ms(lambda: StudentPlanner.encode_inputs(snap, uav, claimed),
+        encode_ms = _median_ms(lambda: StudentPlanner.encode_inputs(snap, uav, claimed,
+                                                                    planner.plan),
                                runs, warmup)
+        # a fresh lane plan: once per mission and per replan (a join, a failure, ...)
+        plan_ms = _median_ms(lambda: PlanTracker().costs(snap, uav, claimed),
+                             max(runs // 20, 3), 1)
         decision_ms = _median_ms(lambda: planner.score(snap, uav, claimed), runs, warmup)
         onnx_ms, torch_ms = statistics.median(o_ms), statistics.median(t_ms)
         return {
             "onnx_ms": round(onnx_ms, 4),
             "model": str(onnx_path) if onnx_path is not None else "untrained",
+            "plan_ms": round(plan_ms, 4),
             "torch_ms": round(torch_ms, 4),
             "speedup": round(torch_ms / onnx_ms, 2),
             "encode_ms": round(encode_ms, 4),

@@ -50,8 +50,9 @@ Actions ``(K, 15)`` float32, one row per candidate in ``snap.actions(uav_id)`` o
 5   claimed         1 if an earlier UAV's intent claimed the cell (collision)    {0, 1}
 6   occupied        1 if an undecided other UAV is on the cell (may stay)        {0, 1}
 7   near_uav        1 if within Chebyshev 1 of another UAV's next cell           {0, 1}
-8   uav_dist        Chebyshev distance to the nearest other UAV's next cell      / G, 1 if alone,
-                                                                                 clipped to 1
+8   plan_steps      steps the move costs against the onboard lane plan           / 10, clipped
+                    (``planners.plan_tracker``; 0: the plan's next waypoint)     to 1; 0 without
+                                                                                 a plan
 9   gain            free, uncovered cells in the footprint at the candidate      / A -> [0, 1]
 10  gain_unclaimed  as 9, less cells inside earlier UAVs' claimed footprints     / A -> [0, 1]
 11  overlap         covered share of the free in-grid cells of that footprint    [0, 1]; 0 if
@@ -60,7 +61,10 @@ Actions ``(K, 15)`` float32, one row per candidate in ``snap.actions(uav_id)`` o
                     neighbours now (candidates are never obstacles themselves)
 13  uncovered_dist  Chebyshev distance from the candidate to the nearest free,   / G, 0 when all
                     uncovered cell                                               is covered
-14  frontier        frontier cells (channel 4) in the footprint at the candidate / A -> [0, 1]
+14  compactness     change of the boundary length [cell edges] of the cells      / (4 (2r + 1))
+                    still to cover (those of 10) if the footprint at the         -> [-1, 1]
+                    candidate covered them: 4-neighbour edges between a cell     (negative:
+                    to cover and one that is not (covered, obstacle, outside)    fills a hole)
 ==  ==============  ===========================================================  ===============
 
 Global ``(6,)`` float32 (eq. 16):
@@ -79,7 +83,7 @@ Global ``(6,)`` float32 (eq. 16):
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Mapping, Optional
 
 import numpy as np
 
@@ -89,13 +93,14 @@ from .onnx_io import ACTION_FEATURES, AGENT_FEATURES, GLOBAL_FEATURES, MIN_GRID,
 
 # Bump whenever any feature's definition, order or normalisation changes: the runtime refuses
 # a model exported with another version.
-FEATURE_VERSION = 1
+FEATURE_VERSION = 2   # 2: plan_steps and compactness replace uav_dist and frontier
+PLAN_NORM = 10.0      # [steps] plan_steps scale
 
 SPATIAL_NAMES = ("ego_footprint", "ego_coverage", "others_fp", "covered", "frontier",
                  "obstacles")
 AGENT_NAMES = ("x", "y", "ego", "radius", "move_dx", "move_dy", "rel_dx", "rel_dy")
-ACTION_NAMES = ("x", "y", "dx", "dy", "stay", "claimed", "occupied", "near_uav", "uav_dist",
-                "gain", "gain_unclaimed", "overlap", "obstacle", "uncovered_dist", "frontier")
+ACTION_NAMES = ("x", "y", "dx", "dy", "stay", "claimed", "occupied", "near_uav", "plan_steps",
+                "gain", "gain_unclaimed", "overlap", "obstacle", "uncovered_dist", "compactness")
 GLOBAL_NAMES = ("width", "height", "n_uavs", "coverage", "ego_radius", "obstacle_dens")
 assert len(SPATIAL_NAMES) == SPATIAL_CHANNELS and len(AGENT_NAMES) == AGENT_FEATURES
 assert len(ACTION_NAMES) == ACTION_FEATURES and len(GLOBAL_NAMES) == GLOBAL_FEATURES
@@ -188,9 +193,41 @@ def _cheb_to_nearest(cells: np.ndarray, targets: np.ndarray) -> np.ndarray:
     return d.min(axis=1)
 
 
-def encode(snap: Snapshot, uav_id: int, claimed: Mapping[int, Cell]) -> Features:
+def perimeter_delta(mask: np.ndarray, cells: np.ndarray, radius: int) -> np.ndarray:
+    """Per candidate of ``cells`` (K, 2): how the boundary length of ``mask`` (H, W) bool
+    changes [cell edges] if the box of Chebyshev ``radius`` around the candidate is removed
+    from it. The boundary counts the 4-neighbour edges between a True cell and a False one or
+    the grid's edge. Removing the box drops the boundary edges of its True cells and adds the
+    edges between its True cells and the True cells just outside it."""
+    h, w = mask.shape
+    m = mask.astype(np.int32)
+    pad = np.pad(m, 1)
+    inner = pad[:-2, 1:-1] + pad[2:, 1:-1] + pad[1:-1, :-2] + pad[1:-1, 2:]
+    own = _tables(((4 - inner) * m)[None].astype(np.int64))            # boundary edges per cell
+    removed = _box_sums(own, cells, radius)[0]
+    hpair = np.zeros((h, w + 1), dtype=np.int32)                        # (x-1, x) both True
+    hpair[:, 1:w] = m[:, 1:] & m[:, :-1]
+    vpair = np.zeros((h + 1, w), dtype=np.int32)                        # (y-1, y) both True
+    vpair[1:h, :] = m[1:, :] & m[:-1, :]
+    col = np.zeros((h + 1, w + 1), dtype=np.int32)
+    np.cumsum(hpair, axis=0, out=col[1:, :])                            # cumulative over y
+    row = np.zeros((h + 1, w + 1), dtype=np.int32)
+    np.cumsum(vpair, axis=1, out=row[:, 1:])                            # cumulative over x
+    x0 = np.maximum(cells[:, 0] - radius, 0)
+    x1 = np.minimum(cells[:, 0] + radius + 1, w)
+    y0 = np.maximum(cells[:, 1] - radius, 0)
+    y1 = np.minimum(cells[:, 1] + radius + 1, h)
+    added = (col[y1, x0] - col[y0, x0] + col[y1, x1] - col[y0, x1]
+             + row[y0, x1] - row[y0, x0] + row[y1, x1] - row[y1, x0])
+    return (added - removed).astype(np.int64)
+
+
+def encode(snap: Snapshot, uav_id: int, claimed: Mapping[int, Cell],
+           plan_steps: Optional[np.ndarray] = None) -> Features:
     """Encode the decision of UAV ``uav_id`` on ``snap``, given the cells the UAVs earlier in
-    the decision order have claimed this step (``{uav_id: cell}``, as ``Planner.score`` gets)."""
+    the decision order have claimed this step (``{uav_id: cell}``, as ``Planner.score`` gets)
+    and the candidates' plan costs [steps] (``PlanTracker.costs``, in ``snap.actions`` order;
+    None: no plan, the feature is 0)."""
     if uav_id not in snap.by_id:
         raise ValueError(f"UAV {uav_id} is not alive in the snapshot (alive: {list(snap.order)})")
     w, h = snap.width, snap.height
@@ -248,23 +285,27 @@ def encode(snap: Snapshot, uav_id: int, claimed: Mapping[int, Cell]) -> Features
     if nxt:
         d_uav = _cheb_to_nearest(c, np.asarray(nxt, dtype=np.int64))
         act[:, 7] = d_uav <= 1
-        act[:, 8] = np.minimum(d_uav / g, 1.0)
-    else:
-        act[:, 8] = 1.0
+    if plan_steps is not None:
+        plan_steps = np.asarray(plan_steps, dtype=np.float64)
+        if plan_steps.shape != (k,):
+            raise ValueError(f"plan_steps has shape {plan_steps.shape}, the UAV has {k} "
+                             "candidates")
+        act[:, 8] = np.clip(plan_steps / PLAN_NORM, 0.0, 1.0)
     todo = free & ~covered
     claimed_fp = np.zeros_like(todo)
     for j, cell in claimed.items():
         if j in snap.by_id:
             claimed_fp[footprint_slices(cell, snap.by_id[j].radius, w, h)] = True
-    sat = _tables(np.stack([todo, todo & ~claimed_fp, free, free & covered, frontier]))
-    n_todo, n_unclaimed, n_free, n_cov, n_front = _box_sums(sat, c, r)
+    new = todo & ~claimed_fp
+    sat = _tables(np.stack([todo, new, free, free & covered]))
+    n_todo, n_unclaimed, n_free, n_cov = _box_sums(sat, c, r)
     act[:, 9] = n_todo / area
     act[:, 10] = n_unclaimed / area
     act[:, 11] = np.where(n_free > 0, n_cov / np.maximum(n_free, 1), 0.0)
     act[:, 12] = _box_sums(_tables(snap.obstacles[None]), c, 1)[0] > 0
     if todo.any():
         act[:, 13] = _nearest_distance(sat[:1], c, max(w, h)) / g
-    act[:, 14] = n_front / area
+    act[:, 14] = perimeter_delta(new, c, r) / (4.0 * (2 * r + 1))
 
     # ------------------------------------------------------------------- global
     coverage = float(snap.coverage)

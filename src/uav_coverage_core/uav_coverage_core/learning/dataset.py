@@ -5,7 +5,8 @@ writes; rotated or recovered parts inside it are merged by ``bags.reader.read_mi
 else each bag ``bags.reader.find_bags`` finds. Its rows (``iter_decisions``: snapshot, UAV,
 earlier claims, the teacher's ``ActionValues``, the chosen cell) are encoded with the one
 encoder (``features.encode``, as the policy node does) and their targets aligned to the
-encoder's candidate order:
+encoder's candidate order (the rows of an episode are encoded in order, with one
+``PlanTracker`` replaying the mission's lane plan, as the flying student keeps it):
 
 - the teacher's cells in the same order: taken as they are;
 - the same cells in another order: reordered to the encoder's;
@@ -38,6 +39,7 @@ from ..features.batch import Batch, collate
 from ..features.encoder import FEATURE_VERSION, Features, encode
 from ..features.onnx_io import ACTION_FEATURES, AGENT_FEATURES, SPATIAL_CHANNELS
 from ..planners.base import ActionValues
+from ..planners.plan_tracker import PlanTracker
 from ..world.grid import Cell
 
 CACHE_VERSION = 1
@@ -155,9 +157,10 @@ def encode_rows(episode_id: str, rows: Iterable, meta: Optional[dict] = None) ->
     n_off, k_off = [0], [0]
     sources: dict[str, int] = {}
     grid = width = height = None
+    plan = PlanTracker()          # replays the mission's lane plan, step by step, in order
     for snap, uav_id, claimed, values, _chosen in rows:
         try:
-            f = encode(snap, uav_id, claimed)
+            f = encode(snap, uav_id, claimed, plan.costs(snap, uav_id, claimed))
         except ValueError:
             drops["no_candidates"] += 1
             continue
@@ -401,7 +404,13 @@ class SampleSet:
     def target(self, i: int) -> np.ndarray:
         return self.episodes[self._ep[i]].target(int(self._row[i]))
 
-    def batch(self, indices: Sequence[int]) -> Batch:
-        """The padded ``Batch`` of rows ``indices`` with their targets (teacher Q [0, 100])."""
-        return collate([self.features(i) for i in indices],
-                       [self.target(i) for i in indices])
+    def batch(self, indices: Sequence[int], mirror_rng: Optional[np.random.Generator] = None
+              ) -> Batch:
+        """The padded ``Batch`` of rows ``indices`` with their targets (teacher Q [0, 100]);
+        with ``mirror_rng`` each row mirrored at random (``augment.random_mirror``)."""
+        feats = [self.features(i) for i in indices]
+        if mirror_rng is not None:
+            from .augment import random_mirror
+
+            feats = [random_mirror(f, mirror_rng) for f in feats]
+        return collate(feats, [self.target(i) for i in indices])

@@ -81,10 +81,13 @@ class ExpertPlanner(Planner):
 
     name = "expert"
 
-    def __init__(self, off_route_factor: int = 2):
+    def __init__(self, off_route_factor: int = 2, track_advice: bool = True):
         if off_route_factor < 1:
             raise ValueError(f"off_route_factor must be >= 1, got {off_route_factor}")
         self.off_route_factor = off_route_factor  # off route: > factor * r cells from the route
+        # remember each UAV's advised cell (a UAV that took it is not "off route"); off, the
+        # plan depends on the snapshots alone (plan_tracker: the same in every node)
+        self.track_advice = track_advice
         self.reset()
 
     def reset(self, seed: int = 0) -> None:
@@ -92,6 +95,7 @@ class ExpertPlanner(Planner):
         self._ctx: Optional[_StepContext] = None
         self.plans_made = 0
         self.last_replan_reason = ""
+        self.last_cost: np.ndarray = np.zeros(0)   # J [steps] of the last scored candidates
 
     # ------------------------------------------------------------------ planning
     @staticmethod
@@ -185,6 +189,7 @@ class ExpertPlanner(Planner):
     def score(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> ActionValues:
         cells = snap.actions(uav_id)
         if not cells:
+            self.last_cost = np.zeros(0)
             return ActionValues(uav_id, (), (), (), self.name)
         ctx = self._prepare(snap)
         agent = snap.agent(uav_id)
@@ -215,12 +220,15 @@ class ExpertPlanner(Planner):
                 d = nearest_distance(summed_area(goal), xs, ys)
                 cost = np.maximum(0, np.ceil((d - r) / r))
             why_plan = "route done: helping"
+        self.last_cost = cost.astype(float)
         values = gains - rate * cost
         blocked = blocked_cells(snap, uav_id, claimed)
         free_k = [k for k, c in enumerate(cells) if c not in blocked]
         best = values[free_k].max() if free_k else values.max()
         q = 100.0 * np.exp(-np.maximum(0.0, best - values) / rate)  # the best free move: 100
-        track.advised = cells[max(free_k, key=lambda k: (values[k], -k))] if free_k else agent.cell
+        if self.track_advice:
+            track.advised = (cells[max(free_k, key=lambda k: (values[k], -k))] if free_k
+                             else agent.cell)
         holder = {c: j for j, c in claimed.items()}
         holder.update({a.cell: a.id for a in snap.agents if a.id != uav_id and a.id not in claimed})
         scores, reasons = [], []

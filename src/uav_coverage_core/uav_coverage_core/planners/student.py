@@ -1,7 +1,8 @@
 """The student planner: the exported Q-network run by ONNX Runtime (numpy + onnxruntime only;
 never torch, so a drone needs no PyTorch).
 
-It encodes a decision with ``features.encode`` (the encoder training uses), feeds the inputs
+It keeps the onboard lane plan (``PlanTracker``: the ``plan_steps`` feature) across the
+mission, encodes a decision with ``features.encode`` (the encoder training uses), feeds the inputs
 named in ``features.onnx_io``, and maps the network's ``q`` (scaled [0, 1]) to Q in [0, 100]
 (clipped). It refuses a missing or corrupt file, or one exported for another feature version,
 with ``StudentModelError`` naming the file, and reloads the file when it is replaced while
@@ -23,6 +24,7 @@ from ..features.onnx_io import INPUT_NAMES, META_FEATURE_VERSION, OUTPUT_NAMES, 
 from ..world.grid import Cell
 from ..world.snapshot import Snapshot
 from .base import ActionValues, Planner
+from .plan_tracker import PlanTracker
 
 MODEL_ENV = "UAV_COVERAGE_STUDENT_MODEL"   # overrides the default model path
 DEFAULT_MODEL = Path("models") / "student.onnx"
@@ -70,6 +72,10 @@ class StudentPlanner(Planner):
         self.reloads = 0
         self.last_reload_error: Optional[str] = None
         self._session, self.metadata, self._key = self._load()
+        self.plan = PlanTracker()
+
+    def reset(self, seed: int = 0) -> None:
+        self.plan.reset()
 
     # ------------------------------------------------------------------ loading
     def _options(self) -> ort.SessionOptions:
@@ -136,10 +142,12 @@ class StudentPlanner(Planner):
 
     # ---------------------------------------------------------------- deciding
     @staticmethod
-    def encode_inputs(snap: Snapshot, uav_id: int,
-                      claimed: Mapping[int, Cell]) -> tuple[dict[str, np.ndarray], tuple]:
-        """The network's inputs (batch of 1, by ONNX name) and the candidate cells."""
-        batch = collate([encode(snap, uav_id, claimed)])
+    def encode_inputs(snap: Snapshot, uav_id: int, claimed: Mapping[int, Cell],
+                      plan: Optional[PlanTracker] = None) -> tuple[dict[str, np.ndarray], tuple]:
+        """The network's inputs (batch of 1, by ONNX name) and the candidate cells. ``plan``
+        (advanced by this call) gives the ``plan_steps`` feature; None leaves it 0."""
+        steps = plan.costs(snap, uav_id, claimed) if plan is not None else None
+        batch = collate([encode(snap, uav_id, claimed, steps)])
         return batch.inputs(), batch.cells[0]
 
     def q_values(self, inputs: Mapping[str, np.ndarray]) -> np.ndarray:
@@ -150,7 +158,7 @@ class StudentPlanner(Planner):
     def score(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> ActionValues:
         if self.watch:
             self.check_reload()
-        inputs, cells = self.encode_inputs(snap, uav_id, claimed)
+        inputs, cells = self.encode_inputs(snap, uav_id, claimed, self.plan)
         q = self.q_values(inputs)[0, :len(cells)]
         scores = np.clip(np.nan_to_num(q.astype(np.float64), nan=0.0), 0.0, 1.0) * Q_SCALE
         return ActionValues(uav_id, tuple(cells), tuple(float(s) for s in scores),

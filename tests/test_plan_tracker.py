@@ -1,0 +1,130 @@
+"""The onboard lane plan behind the ``plan_steps`` feature, and the ``compactness`` feature.
+
+- ``perimeter_delta`` against a brute-force boundary count on random masks;
+- ``PlanTracker`` gives a UAV the same costs whether the process scores every UAV (headless)
+  or only its own (one policy node per UAV), and its next waypoint costs 0;
+- the inputs the flying student feeds its network (``StudentPlanner.encode_inputs`` with its
+  tracker, step by step) equal the rows training encodes from the mission's bag.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from uav_coverage_core.bags.reader import read_mission
+from uav_coverage_core.bags.writer import MissionBagWriter
+from uav_coverage_core.features.encoder import ACTION_NAMES, encode, perimeter_delta
+from uav_coverage_core.features.onnx_io import INPUT_NAMES
+from uav_coverage_core.learning import dataset as ds
+from uav_coverage_core.planners.base import Planner, decide_team
+from uav_coverage_core.planners.greedy import GreedyPlanner
+from uav_coverage_core.planners.plan_tracker import PlanTracker
+from uav_coverage_core.planners.student import StudentPlanner
+from uav_coverage_core.runner.collect import EpisodeRecorder, TimedPlanner
+from uav_coverage_core.runner.headless import run_mission
+from uav_coverage_core.scenario.model import Scenario, UavSpec
+from uav_coverage_core.world.msg_codec import snapshot_roundtrip
+from uav_coverage_core.world.world import World
+
+A = {n: i for i, n in enumerate(ACTION_NAMES)}
+
+
+def _boundary(mask: np.ndarray) -> int:
+    pad = np.pad(mask, 1)
+    return int(sum(np.count_nonzero(mask & ~np.roll(pad, s, axis=a)[1:-1, 1:-1])
+                   for a, s in ((0, 1), (0, -1), (1, 1), (1, -1))))
+
+
+def test_perimeter_delta_matches_a_brute_force_count():
+    rng = np.random.default_rng(0)
+    for trial in range(30):
+        h, w = rng.integers(3, 12, size=2)
+        mask = rng.random((h, w)) < rng.uniform(0.2, 0.9)
+        r = int(rng.integers(0, 4))
+        cells = np.stack([rng.integers(0, w, 12), rng.integers(0, h, 12)], axis=1)
+        got = perimeter_delta(mask, cells, r)
+        base = _boundary(mask)
+        for (x, y), d in zip(cells, got):
+            cut = mask.copy()
+            cut[max(y - r, 0):y + r + 1, max(x - r, 0):x + r + 1] = False
+            assert d == _boundary(cut) - base, (trial, x, y, r)
+
+
+def test_plan_steps_feature_is_scaled_clipped_and_checked():
+    world = World(Scenario("p", 1, 12, 10, (UavSpec(0, 1), UavSpec(1, 2))))
+    snap = snapshot_roundtrip(world.snapshot())
+    k = len(snap.actions(0))
+    steps = np.arange(k, dtype=float)
+    f = encode(snap, 0, {}, steps)
+    np.testing.assert_allclose(f.actions[:, A["plan_steps"]], np.minimum(steps / 10, 1))
+    assert encode(snap, 0, {}).actions[:, A["plan_steps"]].sum() == 0
+    with pytest.raises(ValueError, match="plan_steps has shape"):
+        encode(snap, 0, {}, steps[:-1])
+
+
+def _scenario(seed=4):
+    return Scenario("plan", seed, 16, 14, (UavSpec(0, 1), UavSpec(1, 2), UavSpec(2, 1)),
+                    static_obstacles=((7, 7), (8, 7)), max_steps=80)
+
+
+def test_one_node_per_uav_gets_the_costs_of_the_headless_tracker():
+    """Headless: one tracker scores every UAV. Over ROS: each node's tracker scores only its
+    own UAV (with the claims of those before it). Their costs must agree at every step."""
+    world = World(_scenario())
+    shared = PlanTracker()
+    nodes = {u.id: PlanTracker() for u in world.scenario.uavs}
+    greedy = GreedyPlanner()
+    zero_at_waypoint = 0
+    while not world.done:
+        snap = snapshot_roundtrip(world.snapshot())
+        decisions = decide_team(greedy, snap)
+        claimed = {}
+        for uid, d in decisions.items():
+            a = shared.costs(snap, uid, claimed)
+            b = nodes[uid].costs(snapshot_roundtrip(world.snapshot()), uid, dict(claimed))
+            np.testing.assert_array_equal(a, b, err_msg=f"UAV {uid} at step {snap.step}")
+            assert a.shape == (len(snap.actions(uid)),) and (a >= 0).all()
+            zero_at_waypoint += int((a == 0).any())
+            claimed[uid] = d.cell
+        world.apply({uid: d.cell for uid, d in decisions.items()})
+    assert shared.plans_made >= 1 and zero_at_waypoint > 0
+
+
+class _StudentPath(Planner):
+    """Decides like greedy, and encodes every decision as ``StudentPlanner.score`` does (its
+    own tracker, in flight), keeping the inputs."""
+
+    name = "greedy"
+
+    def __init__(self):
+        self.greedy = GreedyPlanner()
+        self.inputs: list[dict] = []
+
+    def reset(self, seed: int = 0) -> None:
+        self.plan = PlanTracker()
+
+    def score(self, snap, uav_id, claimed):
+        inputs, _ = StudentPlanner.encode_inputs(snap, uav_id, claimed, self.plan)
+        self.inputs.append(inputs)
+        return self.greedy.score(snap, uav_id, claimed)
+
+
+def test_flying_student_inputs_equal_the_training_rows_of_its_bag(tmp_path):
+    path = _StudentPath()
+    timer = TimedPlanner(path)
+    with MissionBagWriter(tmp_path / "ep_00000") as bag:
+        rec = EpisodeRecorder(bag, timer)
+        result = run_mission(_scenario(), timer, on_decide=rec.on_decide)
+        rec.finish(result.world)
+    ep = ds.encode_bag_episode(tmp_path, tmp_path / "ep_00000")
+    assert ep.rows == len(path.inputs) > 10
+    plan_used = 0
+    for r, flown in enumerate(path.inputs):
+        f = ep.features(r)
+        row = {"spatial": f.spatial, "agents": f.agents, "agent_mask": f.agent_mask,
+               "actions": f.actions, "action_mask": f.action_mask, "global_ctx": f.global_ctx}
+        for name in INPUT_NAMES:
+            np.testing.assert_array_equal(flown[name][0], row[name], err_msg=f"{name}, row {r}")
+        plan_used += int(f.actions[:, A["plan_steps"]].max() > 0)
+    assert plan_used > 0                 # the plan feature is live, not a constant 0
+    assert read_mission(tmp_path / "ep_00000").steps
