@@ -4,7 +4,8 @@
 - ``perf``: world steps/s, the student's decision time and the ROS round time (``bench.perf``).
 - ``paper``: the paper's Section IV with baselines and the lower bound (``bench.paper``).
 
-Shared parts (methods, jobs, the worker pool, statistics) live in ``bench.common``.
+Shared parts (methods, jobs, the worker pool, statistics) live in ``bench.common``; the
+paper suite's leave-N-out students are trained by ``bench.leave_out``.
 """
 
 SUITES = ("latency", "perf", "paper")

@@ -4,8 +4,11 @@ Experiments (all missions flown by ``common.run_jobs`` on a pool of worker proce
 
 - ``table3``: the seven Table III configurations x ``starts`` random starts (seeds
   0..starts-1): the teacher (the built-in expert), the student (``--model``, if the file
-  exists), the leave-N-out student of the row's missing count (``leave_out_N.onnx`` beside the
-  model, if it exists), the frontier greedy and the partition-and-sweep planners.
+  exists), the leave-N-out student of the row's missing count (``leave_out_N.onnx`` in
+  ``leave_out_dir``, by default beside the model, if it exists), the frontier greedy and the
+  partition-and-sweep planners. With ``train_leave_out`` (a folder of bags) the suite first
+  trains and exports the leave-N-out students it lacks (``bench.leave_out``: ``workers`` at a
+  time, resumable, ``leave_out_epochs`` epochs each) into ``leave_out_dir``.
 - ``fig4``: C(t) on three held-out random scenarios (Table II generator, seeds from
   ``HELDOUT_SEED``, far above the 31-bit seeds the collector draws).
 - ``fig5``: grid and paths at three steps, teacher beside the student.
@@ -30,6 +33,7 @@ from ..scenario.generator import random_scenario
 from ..scenario.model import DynamicObstacles, Event, Scenario, UavSpec
 from ..scenario.table3 import TABLE3
 from .common import Method, baseline_methods, default_model, job, run_jobs
+from .leave_out import DEFAULT_EPOCHS, RUNS_DIR, LeaveOutPlan, train_leave_out
 
 HELDOUT_SEED = 3_000_000_000      # > 2**31: never drawn by the collector
 FIG9_SEED = 3_100_000_000
@@ -50,6 +54,16 @@ class PaperConfig:
     workers: int = 2
     quick: bool = False
     model: Optional[Path] = None
+    train_leave_out: Optional[Path] = None     # bags to train the leave-N-out students on
+    leave_out_epochs: int = DEFAULT_EPOCHS
+    leave_out_dir: Optional[Path] = None       # default: the folder of ``model``
+
+    def student_path(self) -> Path:
+        return Path(self.model) if self.model is not None else default_model()
+
+    def leave_out_folder(self) -> Path:
+        """Where the leave-N-out students are read (and written when trained)."""
+        return Path(self.leave_out_dir) if self.leave_out_dir else self.student_path().parent
 
     @classmethod
     def quick_config(cls, **changes) -> "PaperConfig":
@@ -93,11 +107,13 @@ def _check_model(path: Path) -> Optional[str]:
     return None
 
 
-def resolve_methods(model: Optional[Path]) -> Methods:
-    """The methods of the suite for the student model ``model`` (default: models/student.onnx)."""
+def resolve_methods(model: Optional[Path], leave_out_dir: Optional[Path] = None) -> Methods:
+    """The methods of the suite for the student model ``model`` (default: models/student.onnx)
+    and the leave-N-out students in ``leave_out_dir`` (default: beside the model)."""
     teacher, greedy, sweep = baseline_methods()
     m = Methods(teacher, greedy, sweep)
     path = Path(model) if model is not None else default_model()
+    lo_dir = Path(leave_out_dir) if leave_out_dir is not None else path.parent
     if path.is_file():
         bad = _check_model(path)
         if bad is None:
@@ -109,13 +125,19 @@ def resolve_methods(model: Optional[Path]) -> Methods:
         m.notes.append(f"no student model at {path} (none is shipped yet): the student columns "
                        "are skipped and the figures fly the teacher in its place, labelled so")
     for n in LEAVE_OUT_COUNTS:
-        lo = path.parent / f"leave_out_{n}.onnx"
-        if lo.is_file() and _check_model(lo) is None:
+        lo = lo_dir / f"leave_out_{n}.onnx"
+        if not lo.is_file():
+            continue
+        bad = _check_model(lo)
+        if bad is None:
             m.leave_out[n] = Method(f"leave_out_{n}", "onnx", str(lo), label=f"leave-{n}-out")
+        else:
+            m.notes.append(f"leave-{n}-out student {lo} could not be used: {bad}")
     missing = [n for n in LEAVE_OUT_COUNTS if n not in m.leave_out]
     if missing:
         m.notes.append("no leave-N-out students for N = " + ", ".join(map(str, missing)) +
-                       f" (looked for {path.parent}/leave_out_N.onnx): those cells are skipped")
+                       f" (looked for {lo_dir}/leave_out_N.onnx; `--train-leave-out DATA` "
+                       "trains them): those cells are skipped")
     return m
 
 
@@ -204,8 +226,14 @@ def run_paper(out_dir: str | Path, cfg: PaperConfig,
         raise ValueError(f"--starts must be >= 1, got {cfg.starts}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    training = None
+    if cfg.train_leave_out is not None:
+        plan = LeaveOutPlan(data=Path(cfg.train_leave_out).resolve(), runs_dir=out / RUNS_DIR,
+                            model_dir=cfg.leave_out_folder(), counts=LEAVE_OUT_COUNTS,
+                            epochs=cfg.leave_out_epochs, jobs=cfg.workers)
+        training = train_leave_out(plan, say=say, progress=progress)
     t0 = time.perf_counter()
-    methods = resolve_methods(cfg.model)
+    methods = resolve_methods(cfg.model, cfg.leave_out_folder())
     for note in methods.notes:
         say("note: " + note)
     jobs = build_jobs(cfg, methods)
@@ -215,6 +243,7 @@ def run_paper(out_dir: str | Path, cfg: PaperConfig,
     data = summarize(results, methods, cfg)
     data["wall_s"] = time.perf_counter() - t0
     data["missions"] = len(results)
+    data["leave_out_training"] = training
     data["figures"] = {k: str(Path(v).name) for k, v in figures.items()}
     text = report_markdown(data, methods, cfg)
     (out / "REPORT.md").write_text(text)

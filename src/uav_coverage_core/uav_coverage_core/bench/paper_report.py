@@ -106,8 +106,10 @@ def report_markdown(data: dict, methods, cfg) -> str:
     lines = ["# The paper's experiments (Section IV), rerun headless", ""]
     lines.append(f"`uav-coverage bench --suite paper{' --quick' if cfg.quick else ''} "
                  f"--starts {cfg.starts}`: {data['missions']} missions on {cfg.workers} worker "
-                 f"processes in {data['wall_s']:.0f} s ({data['machine']}). "
-                 f"{'A quick run: fewer starts, trials and densities than the full suite. ' if cfg.quick else ''}"
+                 f"processes in {data['wall_s']:.0f} s ({data['machine']})"
+                 + (f", after {data['leave_out_training']['wall_s']:.0f} s training the "
+                    "leave-N-out students. " if data.get("leave_out_training") else ". ")
+                 + f"{'A quick run: fewer starts, trials and densities than the full suite. ' if cfg.quick else ''}"
                  "Steps are the first step with C(t) >= tau = 0.99; **a mission that missed tau "
                  "counts at its step limit (max_steps) in every mean**, and the number that "
                  f"missed is given in brackets. Violations over all missions: {data['violations']}.")
@@ -134,6 +136,7 @@ def report_markdown(data: dict, methods, cfg) -> str:
         cells += [_cell(ms.get("greedy")), _cell(ms.get("sweep")), fmt(row["lower_bound"])]
         body.append(cells)
     lines += [markdown_table(header, body), ""]
+    lines += leave_out_section(data.get("leave_out_training"))
     if not has_student:
         lines.append("Student and leave-N-out columns: skipped (no model files; see the notes).")
         lines.append("")
@@ -164,6 +167,37 @@ def report_markdown(data: dict, methods, cfg) -> str:
               f"{_status(ok_rows)}.", ""]
     lines += _figures(data, methods, primary, cfg)
     return "\n".join(lines) + "\n"
+
+
+def leave_out_section(training) -> list[str]:
+    """REPORT.md's "Leave-N-out training" section (nothing when the suite trained none)."""
+    if not training:
+        return []
+    studs = training["students"]
+    total = sum(st["train_s"] for st in studs.values() if st.get("status") != "done before")
+    out = ["## Leave-N-out training", "",
+           f"One student per missing count N, trained by the suite on `{training['data']}` less "
+           f"every episode that starts with N UAVs (`uav-coverage train --exclude-uavs N "
+           f"--epochs {training['epochs']} --threads 1`, {training['jobs']} at a time), exported "
+           f"to `{training['model_dir']}/leave_out_N.onnx`; the leave-N-out column of Table III "
+           f"flies them. Training this run: {training['wall_s']:.0f} s wall ({total:.0f} s of "
+           "epochs summed over the students); a student done before is reused.", ""]
+    rows = []
+    for n, st in studs.items():
+        parts = [f"{p['episodes']} / {p['decisions']}" for p in
+                 (st["split"][k] for k in ("train", "val", "test"))]
+        top = [("-" if st.get(k) is None else f"{100 * st[k]:.1f}%")
+               for k in ("val_top1", "test_top1")]
+        rows.append([n, f"{st['excluded_episodes']} / {st['excluded_decisions']}", *parts,
+                     str(st["epochs_run"]), str(st["best_epoch"]), *top,
+                     f"{st['train_s']:.0f}", f"{st['wall_s']:.0f}", f"{st['export_s']:.0f}",
+                     st["status"]])
+    out += [markdown_table(["N", "left out (episodes / decisions)", "train", "validation",
+                            "test", "epochs", "best epoch", "val top-1", "test top-1",
+                            "epochs [s]", "train wall [s]", "export [s]", "status"], rows),
+            "", "Epochs [s]: the training epochs alone; train wall: the whole `train` process "
+            "(loading, validation, final evaluation); export: `uav-coverage export`.", ""]
+    return out
 
 
 def _steps_table(group: dict, names: list[str], labels: dict, key_title: str,

@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from ..bench.leave_out import DEFAULT_EPOCHS
 from .cmd_run import _positive
 from .errors import CliError
 
@@ -27,7 +28,12 @@ Run one benchmark suite.
            bound), Figs. 4, 5, 6c, 7, 8, 9 and a dynamic-obstacle density sweep, into
            --out/REPORT.md with PNGs and results.json. Missions that miss tau count at their
            step limit in means. Students come from --model (default models/student.onnx) and
-           leave_out_N.onnx beside it; missing files are skipped with a note.
+           leave_out_N.onnx in --leave-out-dir (default: beside the model); missing
+           files are skipped with a note. --train-leave-out DATA first trains the missing
+           leave-N-out students (N = 2, 4, 5, 6: `uav-coverage train --exclude-uavs N`,
+           --leave-out-epochs each, --workers at a time, resumable; runs under
+           --out/leave_out_runs/N) and exports them there (about 20 min of the full suite's
+           90 on this 2-core machine with 300 expert episodes).
            --quick: a reduced run (3 starts, fewer trials and densities), a few minutes.
 
 examples:
@@ -35,6 +41,7 @@ examples:
   uav-coverage bench --suite perf --out reports/perf
   uav-coverage bench --suite paper --quick --out /tmp/paper-quick
   uav-coverage bench --suite paper --out reports/paper --model models/student.onnx
+  uav-coverage bench --suite paper --out reports/paper --train-leave-out data/expert300
 """
 
 
@@ -60,6 +67,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="perf: skip the ROS round benchmark (reported as not run)")
     parser.add_argument("--ros-steps", type=_positive, default=60, metavar="N",
                         help="perf: rounds per ROS size (default %(default)s)")
+    parser.add_argument("--train-leave-out", metavar="DATA",
+                        help="paper: train the missing leave-N-out students on this folder of "
+                             "mission bags (as `uav-coverage train --data` takes) first")
+    parser.add_argument("--leave-out-epochs", type=_positive, default=DEFAULT_EPOCHS,
+                        metavar="E", help="paper: epochs per leave-N-out student (default "
+                                          "%(default)s: four students take ~20 min)")
+    parser.add_argument("--leave-out-dir", metavar="DIR",
+                        help="paper: folder of leave_out_N.onnx, read and (with "
+                             "--train-leave-out) written (default: the folder of --model)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -90,8 +106,32 @@ def _say(text: str) -> None:
     print(text, flush=True)
 
 
+def _leave_out_options(args) -> dict:
+    """The paper suite's leave-N-out options, checked."""
+    given = [o for o, v in (("--train-leave-out", args.train_leave_out),
+                            ("--leave-out-dir", args.leave_out_dir)) if v]
+    if args.suite != "paper":
+        if given:
+            raise CliError(f"{given[0]} is for --suite paper only")
+        return {}
+    out = {"leave_out_epochs": args.leave_out_epochs}
+    if args.train_leave_out:
+        data = Path(args.train_leave_out)
+        if not data.is_dir():
+            raise CliError(f"--train-leave-out {data} is not a folder: give the folder of "
+                           "mission bags (`uav-coverage collect --out DIR` writes one)")
+        out["train_leave_out"] = data
+    if args.leave_out_dir:
+        lo = Path(args.leave_out_dir)
+        if lo.exists() and not lo.is_dir():
+            raise CliError(f"--leave-out-dir {lo} is a file; give a folder")
+        out["leave_out_dir"] = lo
+    return out
+
+
 def handle(args: argparse.Namespace) -> int:
     model = _model(args)
+    leave_out = _leave_out_options(args)
     if args.suite == "latency":
         return _latency(args, model)
     if args.suite == "perf":
@@ -102,7 +142,7 @@ def handle(args: argparse.Namespace) -> int:
         return 0
     from ..bench.paper import PaperConfig, run_paper
 
-    changes = {"workers": args.workers, "model": model}
+    changes = {"workers": args.workers, "model": model, **leave_out}
     if args.starts:
         changes["starts"] = args.starts
     cfg = PaperConfig.quick_config(**changes) if args.quick else PaperConfig(**changes)

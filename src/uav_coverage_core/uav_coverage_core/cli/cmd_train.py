@@ -29,16 +29,28 @@ data_summary.json, metrics.json, curves.png and student.onnx (the best model).
 --resume continues RUN from checkpoints/last.pt exactly; a finished run does nothing more.
 --dagger-rounds K then lets the student fly K x --dagger-episodes fresh scenarios, has
 --teacher label every state it visited (bags under RUN/dagger/), adds them and trains again.
+--exclude-uavs N [N ...] leaves out every episode that starts with N UAVs (before the split;
+DAgger then flies no such team): the leave-N-out students of the paper's Table III.
 
 examples:
   uav-coverage train --data data/expert --out runs/student
   uav-coverage train --out runs/student --resume
   uav-coverage train --data data/expert --out runs/dagger --dagger-rounds 3 --dagger-episodes 20
+  uav-coverage train --data data/expert --out runs/leave_out_4 --exclude-uavs 4
 """
 
 
 def _option(name: str) -> str:
     return "--" + name.replace("_", "-")
+
+
+def _int_list(text: str) -> list[int]:
+    """One value of a list option: ``4``, or several joined by commas: ``2,4``."""
+    try:
+        return [int(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected whole numbers such as 2 or 2,4, got "
+                                         f"{text!r}") from None
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -51,8 +63,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
             kw["action"] = argparse.BooleanOptionalAction
             kw["help"] = f"{doc} (default: {'on' if default else 'off'})"
         elif typing.get_origin(tp) is tuple:
-            kw.update(type=int, nargs="+", metavar="N",
-                      help=f"{doc} (default: {' '.join(map(str, default))})")
+            kw.update(type=_int_list, nargs="+", metavar="N",
+                      help=f"{doc} (default: {' '.join(map(str, default)) or 'none'})")
         else:
             kw.update(type=tp, metavar=name.split("_")[-1].upper(),
                       help=f"{doc} (default: {default!r})" if name != "out" else doc)
@@ -70,7 +82,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def build_args(ns: argparse.Namespace) -> TrainArgs:
     """The run's TrainArgs: the given options, or on --resume the saved ones with the given
     options laid over them."""
-    given = {k: v for k, v in vars(ns).items() if k in field_types()}
+    types = field_types()
+    given = {k: v for k, v in vars(ns).items() if k in types}
+    for k, v in given.items():           # list options: `2 4` and `2,4` alike
+        if typing.get_origin(types[k]) is tuple:
+            given[k] = [n for part in v for n in part]
     if "out" not in given:
         raise CliError("--out RUN is required (the run folder)")
     try:

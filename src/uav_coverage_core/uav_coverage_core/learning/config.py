@@ -14,13 +14,13 @@ import typing
 from dataclasses import MISSING, asdict, dataclass, fields
 from typing import Optional
 
-from ..scenario.generator import TABLE2_SIDES
+from ..scenario.generator import TABLE2_SIDES, TABLE2_UAVS
 
 RUN_FILES = {"args": "args.json", "log": "log.csv", "metrics": "metrics.json",
              "curves": "curves.png", "onnx": "student.onnx", "data": "data_summary.json"}
 # options `--resume` may change; any other must stay as the run was started
 RESUMABLE_OVERRIDES = ("data", "out", "epochs", "threads", "device", "progress",
-                       "tensorboard", "export", "dagger_rounds", "cache_dir")
+                       "tensorboard", "export", "dagger_rounds", "cache_dir", "mirror")
 
 
 @dataclass
@@ -28,6 +28,10 @@ class TrainArgs:
     data: str = ""
     """folder of mission bags (searched recursively; `uav-coverage collect` or the teacher
     node's recorder write them)"""
+    exclude_uavs: tuple[int, ...] = ()
+    """starting team sizes [UAVs] to leave out (leave-N-out students): every episode whose
+    first decision sees this many UAVs is dropped before the split, and DAgger redraws the
+    scenarios that start with one of them; e.g. 2 4 or 2,4"""
     out: str = "runs/train"
     """run folder: checkpoints/, log.csv, metrics.json, curves.png, student.onnx"""
     seed: int = 1
@@ -59,6 +63,9 @@ class TrainArgs:
     """weight of the adaptive pairwise ranking loss (eq. 25)"""
     lambda_stay: float = 1.0
     """weight of the coverage-aware stay penalty (eq. 25)"""
+    mirror: bool = False
+    """mirror each training row at random in x and/or in y (learning/augment.py; the rules
+    are symmetric, so a mirrored row is a valid one: four times the states)"""
     val_fraction: float = 0.2
     """share of the episodes held out for validation (the paper: 4 of 20)"""
     test_fraction: float = 0.15
@@ -90,6 +97,7 @@ class TrainArgs:
 
     def __post_init__(self):
         self.dagger_sides = tuple(int(s) for s in self.dagger_sides)
+        self.exclude_uavs = tuple(sorted({int(n) for n in self.exclude_uavs}))
         self.validate()
 
     def validate(self) -> None:
@@ -116,6 +124,13 @@ class TrainArgs:
             raise ValueError(f"dagger_episodes must be <= 100000, got {self.dagger_episodes}")
         if not self.dagger_sides or min(self.dagger_sides) < 2:
             raise ValueError(f"dagger_sides must be grid sides >= 2, got {self.dagger_sides}")
+        if self.exclude_uavs and self.exclude_uavs[0] < 1:
+            raise ValueError(f"exclude_uavs must be team sizes >= 1, got {self.exclude_uavs}")
+        lo, hi = TABLE2_UAVS
+        if self.dagger_rounds and set(range(lo, hi + 1)) <= set(self.exclude_uavs):
+            raise ValueError(f"exclude_uavs {self.exclude_uavs} leaves no team size for the "
+                             f"DAgger scenarios ({lo}-{hi} UAVs): exclude fewer or use no "
+                             "DAgger rounds")
 
     @property
     def train_fraction(self) -> float:

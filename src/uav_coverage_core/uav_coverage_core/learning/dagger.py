@@ -28,6 +28,7 @@ import torch
 
 from ..features.onnx_io import Q_SCALE
 from ..planners.base import ActionValues, Decision, Planner
+from ..planners.plan_tracker import PlanTracker
 from ..planners.student import StudentPlanner
 from ..world.grid import Cell
 from ..world.snapshot import Snapshot
@@ -38,6 +39,7 @@ from .model import StudentNet
 DAGGER_DIR = "dagger"
 ROUND_FILE = "round.json"
 EPISODE_FILE = "episode.json"
+MAX_REDRAWS = 1000      # draws per DAgger episode before the team-size filter gives up
 
 
 class TorchStudentPlanner(Planner):
@@ -49,9 +51,13 @@ class TorchStudentPlanner(Planner):
     def __init__(self, model: StudentNet, device: str = "cpu"):
         self.model = model.eval()
         self.device = device
+        self.plan = PlanTracker()
+
+    def reset(self, seed: int = 0) -> None:
+        self.plan.reset()
 
     def score(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> ActionValues:
-        inputs, cells = StudentPlanner.encode_inputs(snap, uav_id, claimed)
+        inputs, cells = StudentPlanner.encode_inputs(snap, uav_id, claimed, self.plan)
         with torch.no_grad():
             q = self.model(**{k: torch.from_numpy(v).to(self.device)
                               for k, v in inputs.items()})[0, :len(cells)].cpu().numpy()
@@ -72,28 +78,38 @@ def used_scenario_seeds(episodes: Iterable[ds.EncodedEpisode]) -> set[int]:
 
 def rollout_scenarios(args: TrainArgs, k: int, used: set[int]) -> list:
     """Round ``k``'s scenarios: episode i's seed and kind drawn from (dagger_seed, k, i); the
-    seeds distinct and none in ``used``. With ``dagger_mix`` the episodes get dynamic
-    obstacles, static walls and failures/joins at ``collect``'s default shares."""
+    seeds distinct and none in ``used``; one that starts with a team size in ``exclude_uavs``
+    is drawn again from the same stream (without exclusions the first draw is kept). With
+    ``dagger_mix`` the episodes get dynamic obstacles, static walls and failures/joins at
+    ``collect``'s default shares."""
     from ..runner.collect import CollectConfig
     from ..scenario.generator import random_scenario
 
     shares = CollectConfig()
     out, taken = [], set(used)
+    leave = set(args.exclude_uavs)
     for i in range(args.dagger_episodes):
         rng = np.random.default_rng(np.random.SeedSequence([args.dagger_seed, k, i, 0xDA66]))
-        s = int(rng.integers(2**31 - 1))
-        while s in taken:
-            s = (s + 1) % (2**31 - 1)
+        for _ in range(MAX_REDRAWS):
+            s = int(rng.integers(2**31 - 1))
+            while s in taken:
+                s = (s + 1) % (2**31 - 1)
+            u = rng.random(4)
+            mix = args.dagger_mix
+            events = mix and u[2] < shares.events_share
+            kind = int(u[3] * 3) if events else -1                 # 0 fail, 1 join, 2 both
+            sc = random_scenario(s, static=mix and u[0] < shares.static_share,
+                                 dynamic=mix and u[1] < shares.dynamic_share,
+                                 fail=kind in (0, 2), join=kind in (1, 2),
+                                 sides=args.dagger_sides, max_steps=args.dagger_max_steps,
+                                 name=f"dagger-r{k:02d}-ep{i:05d}")
+            if len(sc.uavs) not in leave:        # a left-out team size: draw again
+                break
+        else:
+            raise ValueError(f"no DAgger scenario without {sorted(leave)} UAVs in "
+                             f"{MAX_REDRAWS} draws: exclude fewer team sizes")
         taken.add(s)
-        u = rng.random(4)
-        mix = args.dagger_mix
-        events = mix and u[2] < shares.events_share
-        kind = int(u[3] * 3) if events else -1                 # 0 fail, 1 join, 2 both
-        out.append(random_scenario(s, static=mix and u[0] < shares.static_share,
-                                   dynamic=mix and u[1] < shares.dynamic_share,
-                                   fail=kind in (0, 2), join=kind in (1, 2),
-                                   sides=args.dagger_sides, max_steps=args.dagger_max_steps,
-                                   name=f"dagger-r{k:02d}-ep{i:05d}"))
+        out.append(sc)
     return out
 
 

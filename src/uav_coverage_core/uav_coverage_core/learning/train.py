@@ -17,10 +17,13 @@ teacher valued highest.
 
 Round 0 trains on the training split; DAgger round k (``--dagger-rounds``) starts from round
 k-1's best weights with a fresh optimizer, scheduler and early-stopping counter, on the
-training split plus every DAgger episode so far (validation and test stay the teacher's own
-episodes). A checkpoint holds the model, optimizer, scheduler, round, epoch, early-stopping
-state, every RNG state, the args, the data summary and the history, so ``resume`` continues
-exactly where it stopped (the batch order is a function of (seed, round, epoch)).
+training split plus every DAgger episode so far, each row mirrored at random with ``mirror``
+(``learning.augment``) (validation and test stay the teacher's own
+episodes). ``exclude_uavs`` drops the episodes that start with those team sizes before the
+split (``learning.leave_out``; counted under ``excluded`` in data_summary.json). A checkpoint
+holds the model, optimizer, scheduler, round, epoch, early-stopping state, every RNG state,
+the args, the data summary and the history, so ``resume`` continues exactly where it stopped
+(the batch order is a function of (seed, round, epoch)).
 """
 from __future__ import annotations
 
@@ -41,6 +44,7 @@ import torch
 from ..features.batch import group_by_grid
 from . import dataset as ds
 from .config import RUN_FILES, TrainArgs, changed_on_resume
+from .leave_out import drop_excluded
 from .losses import LossConfig, student_loss
 from .model import ModelConfig, StudentNet, batch_tensors
 
@@ -165,8 +169,10 @@ def train_epoch(model, opt, samples: ds.SampleSet, args: TrainArgs, cfg: LossCon
     from tqdm import tqdm
     bar = tqdm(batches, desc=desc, unit="batch", file=sys.stderr, leave=False,
                dynamic_ncols=True, disable=not args.progress)
+    mirror_rng = (np.random.default_rng(np.random.SeedSequence(
+        [args.seed, st.round, st.epoch, 1])) if args.mirror else None)
     for idx in bar:
-        out, _, h = _step(model, samples.batch(idx), args.device, cfg)
+        out, _, h = _step(model, samples.batch(idx, mirror_rng), args.device, cfg)
         opt.zero_grad(set_to_none=True)
         out["loss"].backward()
         opt.step()
@@ -270,7 +276,11 @@ def train(args: TrainArgs, resume: bool = False,
         raise FileExistsError(f"{run} holds a run already ({last}): pass --resume to continue "
                               "it, or give a new --out")
     seed_everything(args)
-    base = ds.load_episodes(args.data, args.cache_dir or None, progress=args.progress)
+    loaded = ds.load_episodes(args.data, args.cache_dir or None, progress=args.progress)
+    base, excluded = drop_excluded(loaded, args.exclude_uavs)     # before the split
+    if args.exclude_uavs:
+        log(f"left out {excluded['episodes']} of {len(loaded)} episodes ({excluded['rows']} "
+            f"decisions) that start with {', '.join(map(str, args.exclude_uavs))} UAVs")
     run.mkdir(parents=True, exist_ok=True)
     ds.write_json(run / RUN_FILES["args"], args.to_dict())
     split = ds.split_episodes([e.episode_id for e in base], args.val_fraction,
@@ -284,7 +294,7 @@ def train(args: TrainArgs, resume: bool = False,
     if not ds.SampleSet(parts["train"]):
         raise ValueError(f"the training split of {args.data} holds no usable row "
                          f"(summary: {ds.summarize(base)})")
-    data_summary = {"data": str(args.data), "split": split,
+    data_summary = {"data": str(args.data), "split": split, "excluded": excluded,
                     **{k: ds.summarize(v) for k, v in parts.items()}}
     ds.write_json(run / RUN_FILES["data"], data_summary)
 
@@ -318,7 +328,8 @@ def train(args: TrainArgs, resume: bool = False,
             "model": model.state_dict(), "optimizer": opt.state_dict(),
             "scheduler": sched.state_dict(), "round_state": asdict(st), "rng": rng_states(),
             "args": args.to_dict(), "model_config": model.config.to_dict(),
-            "data_summary": ds.model_summary(data_summary, dagger_eps, args.teacher, st.round),
+            "data_summary": {**ds.model_summary(data_summary, dagger_eps, args.teacher, st.round),
+                             "excluded_uavs": list(args.exclude_uavs)},
             "split": split, "history": history})
 
     try:
@@ -361,7 +372,7 @@ def train(args: TrainArgs, resume: bool = False,
             # DAgger: the round's best model flies fresh scenarios; the teacher labels them
             k = st.round + 1
             student = model_from_checkpoint(load_checkpoint(best, args.device), args.device)
-            used = used_scenario_seeds(base + dagger_eps)
+            used = used_scenario_seeds(loaded + dagger_eps)
             info = collect_round(run, k, student, args, used)
             dagger_eps += load_round(run, k, args)
             log(f"DAgger round {k}: {info['rows']} rows from {info['episodes']} episodes "
