@@ -28,6 +28,7 @@ from uav_coverage_core.learning.export import (example_inputs, export_onnx, read
                                                set_metadata, torch_reference)
 from uav_coverage_core.learning.model import ModelConfig, StudentNet
 from uav_coverage_core.planners.base import decide_team
+from uav_coverage_core.planners.plan_tracker import PlanTracker
 from uav_coverage_core.planners.student import (MODEL_ENV, StudentModelError, StudentPlanner,
                                                 default_model_path)
 from uav_coverage_core.scenario.model import Scenario, UavSpec
@@ -105,8 +106,9 @@ def test_planner_scores_are_the_networks_values(exported):
     uav = snap.order[1]
     values = planner.score(snap, uav, claimed)
     assert values.source == "student" and list(values.cells) == snap.actions(uav)
-    # the training path on the same state, through torch: same Q, clipped and x100
-    batch = collate([encode(snap, uav, claimed)])
+    # the training path on the same state (a fresh lane plan of the same snapshot), through
+    # torch: same Q, clipped and x100
+    batch = collate([encode(snap, uav, claimed, PlanTracker().costs(snap, uav, claimed))])
     ref = np.clip(torch_reference(model, batch.inputs())[0], 0, 1) * 100
     np.testing.assert_allclose(values.scores, ref, atol=1e-2)
     assert all(0.0 < s < 100.0 for s in values.scores) and np.ptp(values.scores) > 0
@@ -138,7 +140,8 @@ def test_planner_refuses_missing_corrupt_and_wrong_version(exported, tmp_path):
     set_metadata(proto, {META_FEATURE_VERSION: str(FEATURE_VERSION + 1)})
     old = tmp_path / "old.onnx"
     onnx.save(proto, str(old))
-    with pytest.raises(StudentModelError, match=r"old.onnx.*feature version '2'"):
+    with pytest.raises(StudentModelError,
+                       match=rf"old.onnx.*feature version '{FEATURE_VERSION + 1}'"):
         StudentPlanner(old)
 
 

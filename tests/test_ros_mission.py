@@ -14,6 +14,7 @@ import pytest
 from ros_helpers import processes_mentioning
 from uav_coverage_core.bags.reader import read_mission
 from uav_coverage_core.planners.greedy import GreedyPlanner
+from uav_coverage_core.planners.student import StudentPlanner
 from uav_coverage_core.runner.headless import run_mission, summary
 from uav_coverage_core.runner.ros_mission import pick_domain
 from uav_coverage_core.scenario.loader import load_scenario
@@ -39,10 +40,9 @@ uavs:
 
 
 
-@pytest.fixture(scope="module")
-def flown(tmp_path_factory):
-    """The CLI run once for the module: (out folder, completed process, wall time [s])."""
-    folder = tmp_path_factory.mktemp("ros_mission")
+def fly_ros(folder, policy: str):
+    """``uav-coverage run --ros`` of SCENARIO in ``folder`` with ``policy``, on a domain of its
+    own: (out folder, completed process, wall time [s], domain id)."""
     scenario = folder / "three.yaml"
     scenario.write_text(SCENARIO)
     out = folder / "run"
@@ -51,12 +51,18 @@ def flown(tmp_path_factory):
     t0 = time.monotonic()
     try:
         proc = subprocess.run([sys.executable, "-m", "uav_coverage_core.cli.main", "run", "--ros",
-                               "--scenario", str(scenario), "--policy", "greedy", "--out",
+                               "--scenario", str(scenario), "--policy", policy, "--out",
                                str(out), "--quiet"], env=env, capture_output=True, text=True,
                               timeout=150)
     finally:
         domain.release()
     return out, proc, time.monotonic() - t0, domain.id
+
+
+@pytest.fixture(scope="module")
+def flown(tmp_path_factory):
+    """The greedy mission, flown once for the module."""
+    return fly_ros(tmp_path_factory.mktemp("ros_mission"), "greedy")
 
 
 def test_three_uav_mission_reaches_tau_with_zero_violations(flown):
@@ -86,6 +92,19 @@ def test_same_trajectory_as_headless(flown):
     assert ros["final_map"] == head["final_map"]
     assert max(abs(a - b) for a, b in zip(ros["coverage"], head["coverage"])) < 1e-6
     assert len(ros["coverage"]) == len(head["coverage"])
+
+
+def test_shipped_student_over_ros_flies_the_headless_mission(tmp_path):
+    """One policy node per UAV, each running the shipped ONNX student with its own onboard
+    lane plan (``PlanTracker``): the same mission as one headless student deciding for all."""
+    out, proc, _, _ = fly_ros(tmp_path, "student")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    ros = json.loads((out / "summary.json").read_text())
+    head = summary(run_mission(load_scenario(out / "scenario.yaml"), StudentPlanner(watch=False)))
+    assert ros["violations"] == NO_VIOLATIONS and ros["rejected"] == NO_VIOLATIONS
+    assert ros["trajectories"] == head["trajectories"]
+    assert ros["steps"] == head["steps"] and ros["final_map"] == head["final_map"]
+    assert processes_mentioning(str(out)) == []
 
 
 def test_bag_holds_every_step_states_and_intents(flown):
