@@ -17,6 +17,8 @@ from .common import fmt, geomean, markdown_table, mean_steps, select
 
 TARGET_VS_BOUND = 1.8          # issue 6: student <= 1.8x the area lower bound
 TARGET_ROWS_AHEAD = 6          # ... and ahead of the paper's LLM on >= 6 of 7 rows
+TARGET_VS_TEACHER = 1.05       # issue 5: student <= 1.05x its teacher (geometric mean)
+TARGET_VS_GREEDY = 0.85        # ... and <= 0.85x the frontier greedy planner
 
 
 def _column(method: str) -> str:
@@ -42,6 +44,7 @@ def summarize(results: list[dict], methods, cfg) -> dict:
                             "runs": len(v), "method": v[0]["method"]} for k, v in cells.items()},
         })
     greedy = {(r["row"], r["seed"]): r["steps_counted"] for r in t3 if r["method"] == "greedy"}
+    teacher = {(r["row"], r["seed"]): r["steps_counted"] for r in t3 if r["method"] == "teacher"}
     summary = {}
     for col in names + (["leave_out"] if methods.leave_out else []):
         runs = [r for r in t3 if _column(r["method"]) == col]
@@ -53,6 +56,8 @@ def summarize(results: list[dict], methods, cfg) -> dict:
             "vs_lower_bound": geomean(r["steps_counted"] / max(r["lower_bound"], 1) for r in runs),
             "vs_greedy": geomean(r["steps_counted"] / max(greedy[(r["row"], r["seed"])], 1)
                                  for r in runs),
+            "vs_teacher": geomean(r["steps_counted"] / max(teacher[(r["row"], r["seed"])], 1)
+                                  for r in runs) if teacher else math.nan,
             "rows_ahead_of_paper_llm": len(ahead),
             "rows": sum(col in row["methods"] for row in rows),
             "missions": len(runs), "missed": sum(not r["reached"] for r in runs),
@@ -99,6 +104,16 @@ def _status(ok) -> str:
     return "not measured" if ok is None else ("met" if ok else "MISSED")
 
 
+def _training_note(training) -> str:
+    """How long this run spent training the leave-N-out students (or that it reused them)."""
+    if not training:
+        return ". "
+    if any(r.get("status") != "done before" for r in training.get("students", {}).values()):
+        return f", after {training['wall_s']:.0f} s training the leave-N-out students. "
+    return ("; the leave-N-out students were trained by an earlier run and reused (their "
+            "training times are in the Leave-N-out training section). ")
+
+
 def report_markdown(data: dict, methods, cfg) -> str:
     has_student = methods.student is not None
     has_lo = bool(methods.leave_out)
@@ -107,8 +122,7 @@ def report_markdown(data: dict, methods, cfg) -> str:
     lines.append(f"`uav-coverage bench --suite paper{' --quick' if cfg.quick else ''} "
                  f"--starts {cfg.starts}`: {data['missions']} missions on {cfg.workers} worker "
                  f"processes in {data['wall_s']:.0f} s ({data['machine']})"
-                 + (f", after {data['leave_out_training']['wall_s']:.0f} s training the "
-                    "leave-N-out students. " if data.get("leave_out_training") else ". ")
+                 + _training_note(data.get("leave_out_training"))
                  + f"{'A quick run: fewer starts, trials and densities than the full suite. ' if cfg.quick else ''}"
                  "Steps are the first step with C(t) >= tau = 0.99; **a mission that missed tau "
                  "counts at its step limit (max_steps) in every mean**, and the number that "
@@ -148,12 +162,13 @@ def report_markdown(data: dict, methods, cfg) -> str:
     srows = []
     for col, s in data["summary"].items():
         srows.append([labels.get(col, col), f"{s['vs_lower_bound']:.3f}", f"{s['vs_greedy']:.3f}",
+                      f"{s['vs_teacher']:.3f}",
                       f"{s['rows_ahead_of_paper_llm']}/{s['rows']}", str(s["missed"]),
                       str(s["violations"]), f"{s['decision_ms_median']:.2f}"])
     for p in data["published"].values():
         srows.append([p["label"], f"{p['vs_lower_bound']:.3f}", f"{p['vs_greedy']:.3f}",
-                      "-", "-", "-", "-"])
-    lines += [markdown_table(["method", "steps / lower bound", "steps / greedy",
+                      "-", "-", "-", "-", "-"])
+    lines += [markdown_table(["method", "steps / lower bound", "steps / greedy", "steps / teacher",
                               "rows ahead of paper LLM", "missed", "violations",
                               "team decision [ms, median]"], srows), ""]
     for col, s in data["summary"].items():
@@ -162,9 +177,13 @@ def report_markdown(data: dict, methods, cfg) -> str:
     st = data["summary"].get("student")
     ok_lb = None if st is None else st["vs_lower_bound"] <= TARGET_VS_BOUND
     ok_rows = None if st is None else st["rows_ahead_of_paper_llm"] >= TARGET_ROWS_AHEAD
+    ok_t = None if st is None else st["vs_teacher"] <= TARGET_VS_TEACHER
+    ok_g = None if st is None else st["vs_greedy"] <= TARGET_VS_GREEDY
     lines += ["", f"Targets: student <= {TARGET_VS_BOUND}x the lower bound: {_status(ok_lb)}; "
               f"student ahead of the paper's LLM on >= {TARGET_ROWS_AHEAD} of 7 rows: "
-              f"{_status(ok_rows)}.", ""]
+              f"{_status(ok_rows)}; student <= {TARGET_VS_TEACHER}x its teacher: "
+              f"{_status(ok_t)}; student <= {TARGET_VS_GREEDY}x frontier greedy: "
+              f"{_status(ok_g)}.", ""]
     lines += _figures(data, methods, primary, cfg)
     return "\n".join(lines) + "\n"
 
