@@ -14,7 +14,7 @@ import pytest
 from ros_helpers import processes_mentioning
 from uav_coverage_core.bags.reader import read_mission
 from uav_coverage_core.planners.greedy import GreedyPlanner
-from uav_coverage_core.planners.student import StudentPlanner
+from uav_coverage_core.planners.registry import make_planner
 from uav_coverage_core.runner.headless import run_mission, summary
 from uav_coverage_core.runner.ros_mission import pick_domain
 from uav_coverage_core.scenario.loader import load_scenario
@@ -94,13 +94,15 @@ def test_same_trajectory_as_headless(flown):
     assert len(ros["coverage"]) == len(head["coverage"])
 
 
-def test_shipped_student_over_ros_flies_the_headless_mission(tmp_path):
-    """One policy node per UAV, each running the shipped ONNX student with its own onboard
-    lane plan (``PlanTracker``): the same mission as one headless student deciding for all."""
-    out, proc, _, _ = fly_ros(tmp_path, "student")
+@pytest.mark.parametrize("policy", ["student", "expert"])
+def test_plan_keeping_policies_over_ros_fly_the_headless_mission(tmp_path, policy):
+    """One policy node per UAV, each keeping its own lane plan (the shipped ONNX student with
+    its ``PlanTracker``; the expert): the same mission as one headless planner deciding for
+    every UAV."""
+    out, proc, _, _ = fly_ros(tmp_path, policy)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     ros = json.loads((out / "summary.json").read_text())
-    head = summary(run_mission(load_scenario(out / "scenario.yaml"), StudentPlanner(watch=False)))
+    head = summary(run_mission(load_scenario(out / "scenario.yaml"), make_planner(policy)))
     assert ros["violations"] == NO_VIOLATIONS and ros["rejected"] == NO_VIOLATIONS
     assert ros["trajectories"] == head["trajectories"]
     assert ros["steps"] == head["steps"] and ros["final_map"] == head["final_map"]
