@@ -108,7 +108,7 @@ def test_planner_scores_are_the_networks_values(exported):
     assert values.source == "student" and list(values.cells) == snap.actions(uav)
     # the training path on the same state (a fresh lane plan of the same snapshot), through
     # torch: same Q, clipped and x100
-    batch = collate([encode(snap, uav, claimed, PlanTracker().costs(snap, uav, claimed))])
+    batch = collate([encode(snap, uav, claimed, PlanTracker().costs(snap, uav))])
     ref = np.clip(torch_reference(model, batch.inputs())[0], 0, 1) * 100
     np.testing.assert_allclose(values.scores, ref, atol=1e-2)
     assert all(0.0 < s < 100.0 for s in values.scores) and np.ptp(values.scores) > 0

@@ -69,7 +69,7 @@ def _scenario(seed=4):
 
 def test_one_node_per_uav_gets_the_costs_of_the_headless_tracker():
     """Headless: one tracker scores every UAV. Over ROS: each node's tracker scores only its
-    own UAV (with the claims of those before it). Their costs must agree at every step."""
+    own UAV, on its own copy of the snapshot. Their costs must agree at every step."""
     world = World(_scenario())
     shared = PlanTracker()
     nodes = {u.id: PlanTracker() for u in world.scenario.uavs}
@@ -78,14 +78,12 @@ def test_one_node_per_uav_gets_the_costs_of_the_headless_tracker():
     while not world.done:
         snap = snapshot_roundtrip(world.snapshot())
         decisions = decide_team(greedy, snap)
-        claimed = {}
-        for uid, d in decisions.items():
-            a = shared.costs(snap, uid, claimed)
-            b = nodes[uid].costs(snapshot_roundtrip(world.snapshot()), uid, dict(claimed))
+        for uid in decisions:
+            a = shared.costs(snap, uid)
+            b = nodes[uid].costs(snapshot_roundtrip(world.snapshot()), uid)
             np.testing.assert_array_equal(a, b, err_msg=f"UAV {uid} at step {snap.step}")
             assert a.shape == (len(snap.actions(uid)),) and (a >= 0).all()
             zero_at_waypoint += int((a == 0).any())
-            claimed[uid] = d.cell
         world.apply({uid: d.cell for uid, d in decisions.items()})
     assert shared.plans_made >= 1 and zero_at_waypoint > 0
 

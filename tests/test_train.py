@@ -81,7 +81,7 @@ def test_encoded_rows_equal_the_encoder_and_the_cache_is_reused(data_dir, monkey
     assert len(rows) == ep.rows
     plan = PlanTracker()                            # the flying student's plan, replayed
     for r, row in enumerate(rows):
-        steps = plan.costs(row.snapshot, row.uav_id, row.claimed)
+        steps = plan.costs(row.snapshot, row.uav_id)
         f, g = encode(row.snapshot, row.uav_id, row.claimed, steps), ep.features(r)
         for name in ("spatial", "agents", "agent_mask", "actions", "action_mask",
                      "global_ctx"):

@@ -116,7 +116,7 @@ def run_latency(onnx_path: Optional[str] = None, d: int = 64, runs: int = 300,
                                                                     planner.plan),
                                runs, warmup)
         # a fresh lane plan: once per mission and per replan (a join, a failure, ...)
-        plan_ms = _median_ms(lambda: PlanTracker().costs(snap, uav, claimed),
+        plan_ms = _median_ms(lambda: PlanTracker().costs(snap, uav),
                              max(runs // 20, 3), 1)
         decision_ms = _median_ms(lambda: planner.score(snap, uav, claimed), runs, warmup)
         onnx_ms, torch_ms = statistics.median(o_ms), statistics.median(t_ms)

@@ -25,6 +25,11 @@ def _column(method: str) -> str:
     return "leave_out" if method.startswith("leave_out_") else method
 
 
+def _steps_by_start(runs: list[dict], method: str) -> dict:
+    """``{(row, seed): steps counted}`` of ``method``'s Table III missions."""
+    return {(r["row"], r["seed"]): r["steps_counted"] for r in runs if r["method"] == method}
+
+
 def summarize(results: list[dict], methods, cfg) -> dict:
     """Plain data for the report (also written to results.json)."""
     t3 = select(results, group="table3")
@@ -43,8 +48,7 @@ def summarize(results: list[dict], methods, cfg) -> dict:
             "methods": {k: {"mean": mean_steps(v), "missed": sum(not r["reached"] for r in v),
                             "runs": len(v), "method": v[0]["method"]} for k, v in cells.items()},
         })
-    greedy = {(r["row"], r["seed"]): r["steps_counted"] for r in t3 if r["method"] == "greedy"}
-    teacher = {(r["row"], r["seed"]): r["steps_counted"] for r in t3 if r["method"] == "teacher"}
+    greedy, teacher = _steps_by_start(t3, "greedy"), _steps_by_start(t3, "teacher")
     summary = {}
     for col in names + (["leave_out"] if methods.leave_out else []):
         runs = [r for r in t3 if _column(r["method"]) == col]

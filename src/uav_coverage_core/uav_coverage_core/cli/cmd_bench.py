@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from ..bench.leave_out import DEFAULT_EPOCHS
-from .cmd_run import _positive
+from .cmd_run import _out_dir, _positive
 from .errors import CliError
 
 HELP = "run a benchmark suite: latency, perf or the paper's experiments"
@@ -82,14 +82,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _out(args) -> Path:
     if not args.out:
         raise CliError(f"--suite {args.suite} needs --out DIR (the folder for REPORT.md)")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise CliError(f"--out {out} is a file; give a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise CliError(f"cannot create the output folder {out}: {e.strerror or e}") from None
-    return out
+    return _out_dir(args.out)
 
 
 def _model(args):

@@ -163,7 +163,7 @@ def load(args: argparse.Namespace):
     return dataclasses.replace(scenario, **changes) if changes else scenario
 
 
-def _out_dir(text: str) -> Path:
+def _out_dir(text: str) -> Path:  # shared with cmd_bench
     out = Path(text)
     if out.exists() and not out.is_dir():
         raise CliError(f"--out {out} is a file; give a folder")

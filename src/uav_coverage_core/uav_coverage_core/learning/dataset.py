@@ -160,7 +160,7 @@ def encode_rows(episode_id: str, rows: Iterable, meta: Optional[dict] = None) ->
     plan = PlanTracker()          # replays the mission's lane plan, step by step, in order
     for snap, uav_id, claimed, values, _chosen in rows:
         try:
-            f = encode(snap, uav_id, claimed, plan.costs(snap, uav_id, claimed))
+            f = encode(snap, uav_id, claimed, plan.costs(snap, uav_id))
         except ValueError:
             drops["no_candidates"] += 1
             continue

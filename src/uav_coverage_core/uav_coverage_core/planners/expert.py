@@ -95,7 +95,6 @@ class ExpertPlanner(Planner):
         self._ctx: Optional[_StepContext] = None
         self.plans_made = 0
         self.last_replan_reason = ""
-        self.last_cost: np.ndarray = np.zeros(0)   # J [steps] of the last scored candidates
 
     # ------------------------------------------------------------------ planning
     @staticmethod
@@ -186,16 +185,44 @@ class ExpertPlanner(Planner):
         return target if target.any() else uncovered
 
     # ------------------------------------------------------------------- scoring
+    @staticmethod
+    def _radius(snap: Snapshot, uav_id: int) -> int:
+        r = snap.agent(uav_id).radius
+        if r < 1:
+            raise ValueError(f"UAV {uav_id} has radius {r}; the expert needs a radius >= 1 cell")
+        return r
+
+    def _cost(self, ctx: _StepContext, uav_id: int, xs: np.ndarray, ys: np.ndarray,
+              r: int) -> np.ndarray:
+        """``J`` [steps] of the candidates ``(xs, ys)`` of UAV ``uav_id`` (module docstring)."""
+        target = self._state.tracks[uav_id].target
+        if target is not None:
+            d = np.maximum(np.abs(xs - target[0]), np.abs(ys - target[1]))
+            return np.where(d == 0, 0.0, np.maximum(np.ceil(d / r), 1.0))
+        goal = ctx.help_target.get(uav_id)
+        if goal is None or not goal.any():
+            return np.zeros(len(xs))
+        d = nearest_distance(summed_area(goal), xs, ys)
+        return np.maximum(0, np.ceil((d - r) / r)).astype(float)
+
+    def plan_costs(self, snap: Snapshot, uav_id: int) -> np.ndarray:
+        """``J`` [steps] of each of ``snap.actions(uav_id)`` against the plan (checked or made
+        for ``snap`` first); the earlier UAVs' claims do not change it."""
+        cells = snap.actions(uav_id)
+        if not cells:
+            return np.zeros(0)
+        ctx = self._prepare(snap)
+        xs = np.fromiter((c[0] for c in cells), dtype=np.int64, count=len(cells))
+        ys = np.fromiter((c[1] for c in cells), dtype=np.int64, count=len(cells))
+        return self._cost(ctx, uav_id, xs, ys, self._radius(snap, uav_id))
+
     def score(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> ActionValues:
         cells = snap.actions(uav_id)
         if not cells:
-            self.last_cost = np.zeros(0)
             return ActionValues(uav_id, (), (), (), self.name)
         ctx = self._prepare(snap)
         agent = snap.agent(uav_id)
-        r = agent.radius
-        if r < 1:
-            raise ValueError(f"UAV {uav_id} has radius {r}; the expert needs a radius >= 1 cell")
+        r = self._radius(snap, uav_id)
         rate = float(step_rate(r))
         new = ctx.uncovered.copy()
         for j, c in claimed.items():
@@ -207,20 +234,9 @@ class ExpertPlanner(Planner):
         gains = box_counts(summed_area(new), xs, ys, r).astype(float)
         track = self._state.tracks[uav_id]
         target = track.target
-        if target is not None:
-            d = np.maximum(np.abs(xs - target[0]), np.abs(ys - target[1]))
-            cost = np.ceil(d / r)
-            cost = np.where(d == 0, 0.0, np.maximum(cost, 1.0))
-            why_plan = f"waypoint {track.ptr + 1}/{len(track.route)} of its lane sweep"
-        else:
-            goal = ctx.help_target.get(uav_id)
-            if goal is None or not goal.any():
-                cost = np.zeros(len(cells))
-            else:
-                d = nearest_distance(summed_area(goal), xs, ys)
-                cost = np.maximum(0, np.ceil((d - r) / r))
-            why_plan = "route done: helping"
-        self.last_cost = cost.astype(float)
+        cost = self._cost(ctx, uav_id, xs, ys, r)
+        why_plan = (f"waypoint {track.ptr + 1}/{len(track.route)} of its lane sweep"
+                    if target is not None else "route done: helping")
         values = gains - rate * cost
         blocked = blocked_cells(snap, uav_id, claimed)
         free_k = [k for k, c in enumerate(cells) if c not in blocked]

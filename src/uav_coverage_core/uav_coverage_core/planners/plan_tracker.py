@@ -16,16 +16,13 @@ episode's steps in order) compute the same costs. A node that restarts mid-missi
 plan from the state it finds (it may then differ from its neighbours' until they replan too).
 
 Training and flying feed it the same sequence of snapshots (each step's, in order); the costs
-of a UAV's candidates depend on the plan and on the claims of the UAVs before it, so a node
-that scores only its own UAV gets the costs the headless runner gets for that UAV.
+of a UAV's candidates depend on the plan alone (not on this step's claims), so a node that
+scores only its own UAV gets the costs the headless runner gets for that UAV.
 """
 from __future__ import annotations
 
-from typing import Mapping
-
 import numpy as np
 
-from ..world.grid import Cell
 from ..world.snapshot import Snapshot
 from .expert import ExpertPlanner
 
@@ -44,9 +41,9 @@ class PlanTracker:
     def plans_made(self) -> int:
         return self._expert.plans_made
 
-    def costs(self, snap: Snapshot, uav_id: int, claimed: Mapping[int, Cell]) -> np.ndarray:
+    def costs(self, snap: Snapshot, uav_id: int) -> np.ndarray:
         """Steps [steps] each of ``snap.actions(uav_id)`` costs against the plan (0: the next
         waypoint; when the UAV's route is done, the steps to the nearest uncovered cell the
-        other routes do not sweep). Advances the plan; call once per decision, in order."""
-        self._expert.score(snap, uav_id, {int(k): tuple(v) for k, v in claimed.items()})
-        return self._expert.last_cost.copy()
+        other routes do not sweep). Advances the plan to ``snap``; feed the snapshots of a
+        mission in order. The earlier UAVs' claims this step do not change the costs."""
+        return self._expert.plan_costs(snap, uav_id)

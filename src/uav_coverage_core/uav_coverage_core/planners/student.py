@@ -146,7 +146,7 @@ class StudentPlanner(Planner):
                       plan: Optional[PlanTracker] = None) -> tuple[dict[str, np.ndarray], tuple]:
         """The network's inputs (batch of 1, by ONNX name) and the candidate cells. ``plan``
         (advanced by this call) gives the ``plan_steps`` feature; None leaves it 0."""
-        steps = plan.costs(snap, uav_id, claimed) if plan is not None else None
+        steps = plan.costs(snap, uav_id) if plan is not None else None
         batch = collate([encode(snap, uav_id, claimed, steps)])
         return batch.inputs(), batch.cells[0]
 
