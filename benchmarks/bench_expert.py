@@ -7,7 +7,14 @@ greedy and of the expert, the missions that missed the threshold (counted at ``m
 and at the end the geometric means over all missions of expert/greedy and expert/lower bound
 with their targets (<= 0.85 and <= 1.6), and the team decision time [ms] of each planner.
 
-    PYTHONPATH=src/uav_coverage_core python benchmarks/bench_expert.py --starts 20 [--json OUT]
+``--model PATH`` also flies a student (ONNX) and ``--feature-bound`` a scorer that ranks every
+move by the expert's own formula on the student's encoded features (``gain_unclaimed * A -
+rate * plan_steps * 10``: what a one-step network with these inputs could reach if it learned
+that formula exactly); for each, the geometric means against the lower bound, the expert and
+greedy (the student targets: <= 1.05x the expert, <= 0.85x greedy, <= 1.8x the bound).
+
+    PYTHONPATH=src/uav_coverage_core python benchmarks/bench_expert.py --starts 20 \
+        [--model models/student.onnx] [--feature-bound] [--json OUT]
 """
 from __future__ import annotations
 
@@ -19,13 +26,34 @@ import time
 
 import numpy as np
 
-from uav_coverage_core.planners.expert import ExpertPlanner
+from uav_coverage_core.features.encoder import ACTION_NAMES, PLAN_NORM, encode
+from uav_coverage_core.planners.base import ActionValues, Planner
+from uav_coverage_core.planners.expert import ExpertPlanner, step_rate
+from uav_coverage_core.planners.plan_tracker import PlanTracker
 from uav_coverage_core.planners.greedy import GreedyPlanner
 from uav_coverage_core.runner.headless import run_mission
 from uav_coverage_core.scenario.table3 import TABLE3
 
 TARGET_VS_GREEDY = 0.85
 TARGET_VS_BOUND = 1.6
+
+
+class FeatureBound(Planner):
+    """Scores each candidate by ``gain_unclaimed * A - rate * plan_steps * 10`` read back from
+    ``features.encode`` (with its own ``PlanTracker``): the expert's value on the encoding."""
+
+    name = "feature_bound"
+
+    def reset(self, seed: int = 0) -> None:
+        self.plan = PlanTracker()
+
+    def score(self, snap, uav_id, claimed):
+        f = encode(snap, uav_id, claimed, self.plan.costs(snap, uav_id))
+        r = snap.agent(uav_id).radius
+        a = f.actions
+        v = (a[:, ACTION_NAMES.index("gain_unclaimed")] * (2 * r + 1) ** 2
+             - step_rate(r) * a[:, ACTION_NAMES.index("plan_steps")] * PLAN_NORM)
+        return ActionValues(uav_id, f.cells, tuple(v.tolist()), ("",) * len(f.cells), self.name)
 
 
 def fly(planner, scenario) -> dict:
@@ -42,10 +70,11 @@ def geomean(values) -> float:
     return float(math.exp(np.mean(np.log(values)))) if len(values) else float("nan")
 
 
-def run(starts: int, rows: list[int] | None = None, max_steps: int = 300, quiet: bool = False) -> dict:
+def run(starts: int, rows: list[int] | None = None, max_steps: int = 300, quiet: bool = False,
+        extra: dict[str, Planner] | None = None) -> dict:
     if starts < 1:
         raise ValueError(f"--starts must be >= 1, got {starts}")
-    planners = {"greedy": GreedyPlanner(), "expert": ExpertPlanner()}
+    planners = {"greedy": GreedyPlanner(), "expert": ExpertPlanner(), **(extra or {})}
     table, runs = [], []
     times = {k: [] for k in planners}
     t0 = time.perf_counter()
@@ -85,6 +114,13 @@ def run(starts: int, rows: list[int] | None = None, max_steps: int = 300, quiet:
                "targets": {"vs_greedy": TARGET_VS_GREEDY, "vs_lower_bound": TARGET_VS_BOUND},
                "met": {"vs_greedy": vs_greedy <= TARGET_VS_GREEDY, "vs_lower_bound": vs_bound <= TARGET_VS_BOUND},
                "decision_time": dec, "wall_s": time.perf_counter() - t0}
+    for k in extra or {}:
+        summary[k] = {f"vs_{b}": geomean([r[f"{k}_steps"] / max(r[key], 1) for r in runs])
+                      for b, key in (("lower_bound", "lower_bound"), ("expert", "expert_steps"),
+                                     ("greedy", "greedy_steps"))}
+        if not quiet:
+            print(f"geomean {k}: {summary[k]['vs_lower_bound']:.3f}x lower bound, "
+                  f"{summary[k]['vs_expert']:.3f}x expert, {summary[k]['vs_greedy']:.3f}x greedy")
     if not quiet:
         print(f"geomean expert/greedy {vs_greedy:.3f} (target <= {TARGET_VS_GREEDY}: "
               f"{'met' if summary['met']['vs_greedy'] else 'MISSED'})")
@@ -101,11 +137,21 @@ def main(argv=None) -> int:
     ap.add_argument("--starts", type=int, default=20, help="random starts (seeds) per row")
     ap.add_argument("--rows", type=int, nargs="*", help="only these Table III rows (0..6)")
     ap.add_argument("--max-steps", type=int, default=300)
+    ap.add_argument("--model", metavar="PATH", help="also fly this student (.onnx)")
+    ap.add_argument("--feature-bound", action="store_true",
+                    help="also fly the expert's formula on the student's encoded features")
     ap.add_argument("--json", metavar="OUT", help="also write the figures to this JSON file ('-': stdout)")
     args = ap.parse_args(argv)
     if args.rows and any(not 0 <= r < len(TABLE3) for r in args.rows):
         ap.error(f"--rows must be in 0..{len(TABLE3) - 1}")
-    summary = run(args.starts, args.rows, args.max_steps, quiet=args.json == "-")
+    extra: dict[str, Planner] = {}
+    if args.model:
+        from uav_coverage_core.planners.student import StudentPlanner
+
+        extra["student"] = StudentPlanner(args.model, watch=False)
+    if args.feature_bound:
+        extra["feature_bound"] = FeatureBound()
+    summary = run(args.starts, args.rows, args.max_steps, quiet=args.json == "-", extra=extra)
     if args.json == "-":
         json.dump(summary, sys.stdout, indent=1)
     elif args.json:
