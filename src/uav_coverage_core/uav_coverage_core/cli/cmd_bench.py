@@ -11,7 +11,7 @@ from ..bench.leave_out import DEFAULT_EPOCHS
 from .cmd_run import _out_dir, _positive
 from .errors import CliError
 
-HELP = "run a benchmark suite: latency, perf or the paper's experiments"
+HELP = "run a benchmark suite: latency, perf, the paper's experiments or the generalisation suite"
 
 DESCRIPTION = """\
 Run one benchmark suite.
@@ -35,6 +35,13 @@ Run one benchmark suite.
            --out/leave_out_runs/N) and exports them there (about 20 min of the full suite's
            90 on this 2-core machine with 300 expert episodes).
            --quick: a reduced run (3 starts, fewer trials and densities), a few minutes.
+  general  missions outside the Table II training draw: seven families (large grids, large
+           teams, obstacle blocks and walls, dynamic obstacles, a failure, a join, long thin
+           grids) x --missions fixed seeds (default 20), flown by the student, the teacher
+           (the built-in expert) and frontier greedy on at most 2 worker processes; per
+           family and overall the steps over the lower bound, the teacher and greedy, missed
+           tau and violations, into --out/REPORT.md and results.json (default --out
+           reports/general). --quick: 3 missions a family.
 
 examples:
   uav-coverage bench --suite latency --json
@@ -42,11 +49,12 @@ examples:
   uav-coverage bench --suite paper --quick --out /tmp/paper-quick
   uav-coverage bench --suite paper --out reports/paper --model models/student.onnx
   uav-coverage bench --suite paper --out reports/paper --train-leave-out data/expert300
+  uav-coverage bench --suite general --out reports/general
 """
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--suite", required=True, choices=("latency", "perf", "paper"),
+    parser.add_argument("--suite", required=True, choices=("latency", "perf", "paper", "general"),
                         help="which suite to run")
     parser.add_argument("--out", metavar="DIR",
                         help="output folder for REPORT.md and figures (perf, paper; created)")
@@ -76,6 +84,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--leave-out-dir", metavar="DIR",
                         help="paper: folder of leave_out_N.onnx, read and (with "
                              "--train-leave-out) written (default: the folder of --model)")
+    parser.add_argument("--missions", type=_positive, metavar="N",
+                        help="general: missions per family (default 20, --quick 3)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -133,6 +143,8 @@ def handle(args: argparse.Namespace) -> int:
         run_perf(_out(args), model=str(model) if model else None, quick=args.quick,
                  ros=not args.no_ros, ros_steps=args.ros_steps, say=_say)
         return 0
+    if args.suite == "general":
+        return _general(args, model)
     from ..bench.paper import PaperConfig, run_paper
 
     changes = {"workers": args.workers, "model": model, **leave_out}
@@ -167,4 +179,15 @@ def _latency(args, model) -> int:
               f"model {data['model_bytes'] / 1e6:.2f} MB")
         if data.get("note"):
             print("note: " + data["note"])
+    return 0
+
+
+def _general(args, model) -> int:
+    from ..bench.general import GeneralConfig, run_general
+
+    missions = args.missions or (3 if args.quick else 20)
+    cfg = GeneralConfig(missions=missions, workers=min(args.workers, 2), model=model)
+    out = _out_dir(args.out or "reports/general")
+    run_general(out, cfg, say=_say, progress=not args.quiet)
+    print(f"report: {out / 'REPORT.md'}")
     return 0

@@ -1,8 +1,12 @@
 """Training data: mission bags -> decision rows -> encoded samples with the teacher's targets.
 
 Numpy only (no torch). An *episode* is one mission: a folder named ``ep_*`` (what ``collect``
-writes; rotated or recovered parts inside it are merged by ``bags.reader.read_mission``), or
-else each bag ``bags.reader.find_bags`` finds. Its rows (``iter_decisions``: snapshot, UAV,
+writes; rotated or recovered parts inside it are merged by ``bags.reader.read_mission``), a
+*run folder* (what ``uav-coverage run --out DIR`` writes: the recorder's ``bag/`` and, with
+``--policy llm --ros``, the teacher node's ``teacher_bags/``, two recordings of the same
+mission), or else each bag ``bags.reader.find_bags`` finds. A run folder counts once, and
+only one of its recordings is read: the recorder's ``bag/`` (every UAV's state and intent,
+the teacher's values included), or the teacher's bags when the recorder left none. Its rows (``iter_decisions``: snapshot, UAV,
 earlier claims, the teacher's ``ActionValues``, the chosen cell) are encoded with the one
 encoder (``features.encode``, as the policy node does) and their targets aligned to the
 encoder's candidate order (the rows of an episode are encoded in order, with one
@@ -208,6 +212,30 @@ def encode_rows(episode_id: str, rows: Iterable, meta: Optional[dict] = None) ->
 
 
 # ------------------------------------------------------------------ bags on disk
+RUN_BAG = "bag"                      # the recorder's bag in a run folder (``run --out``)
+RUN_TEACHER_BAGS = "teacher_bags"    # the teacher node's bag(s) in a run folder
+
+
+def is_run_folder(path: Path) -> bool:
+    """A ``uav-coverage run --out`` folder: it holds the recorder's ``bag/`` or the teacher
+    node's ``teacher_bags/`` (or both) with a bag inside."""
+    from ..bags.reader import find_bags
+
+    return path.is_dir() and any((path / sub).is_dir() and find_bags(path / sub)
+                                 for sub in (RUN_BAG, RUN_TEACHER_BAGS))
+
+
+def mission_source(path: Path) -> Path:
+    """The recording of episode ``path`` that is read: for a run folder the recorder's
+    ``bag/`` if it holds a bag, else its ``teacher_bags/``; otherwise ``path`` itself."""
+    from ..bags.reader import find_bags
+
+    if not is_run_folder(path):
+        return path
+    rec = path / RUN_BAG
+    return rec if rec.is_dir() and find_bags(rec) else path / RUN_TEACHER_BAGS
+
+
 def find_episodes(root: str | Path) -> list[Path]:
     """The episode folders (or bag paths) under ``root``, sorted; see the module docstring."""
     from ..bags.reader import find_bags
@@ -216,8 +244,10 @@ def find_episodes(root: str | Path) -> list[Path]:
     found: dict[Path, None] = {}
     for bag in find_bags(root):
         where = bag if bag.is_dir() else bag.parent
-        ep = next((p for p in [where, *where.parents]
-                   if p.name.startswith("ep_") and (p == root or root in p.parents)), where)
+        inside = [p for p in [where, *where.parents] if p == root or root in p.parents]
+        ep = next((p for p in inside if p.name.startswith("ep_")), None)
+        if ep is None:
+            ep = next((p for p in inside if is_run_folder(p)), where)
         found[ep] = None
     return sorted(found)
 
@@ -242,13 +272,15 @@ def encode_bag_episode(root: Path, path: Path) -> EncodedEpisode:
     """Read one episode's bag(s) and encode its rows."""
     from ..bags.reader import iter_decisions, read_mission
 
-    record = read_mission(path)
+    source = mission_source(path)
+    record = read_mission(source)
     custom = dict(record.custom_data)
     try:
         scenario_seed = int(json.loads(custom.get("scenario", "{}")).get("seed"))
     except (ValueError, TypeError, AttributeError):
         scenario_seed = None
-    meta = {"scenario_seed": scenario_seed, "path": str(path), "fingerprint": fingerprint(path),
+    meta = {"scenario_seed": scenario_seed, "path": str(path), "read": str(source),
+            "fingerprint": fingerprint(path),
             "recovered": record.recovered, "teacher": custom.get("teacher"),
             "kind": custom.get("kind", "teacher"), "steps": len(record.steps)}
     return encode_rows(episode_id(root, path), iter_decisions(record), meta)

@@ -4,13 +4,20 @@
 ``random_scenario(seed)`` is a pure function of its arguments (same seed, same scenario). The
 keyword flags add what the paper's training episodes did not have: a few static obstacles,
 dynamic obstacles, a UAV failure and a UAV join. Every result passes the loader's validation.
+
+``family_scenario(family, seed)`` draws missions of the ``FAMILIES`` outside Table II (large
+grids, large teams, obstacle blocks and walls, dynamic obstacles, a failure, a join, long thin
+grids): the generalisation suite (``bench.general``) flies them on fixed seeds, and training
+may widen its draw with them on other seeds.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
 
+from ..world.grid import lower_bound_steps
 from .loader import scenario_from_dict
 from .model import DynamicObstacles, Event, Scenario, UavSpec
 
@@ -108,3 +115,128 @@ def random_scenario(seed: int, *, static: bool = False, dynamic: bool = False,
                         static_obstacles=tuple(static_cells), dynamic=dyn, events=tuple(events))
     # the loader's checks are the definition of valid: never hand out one that fails them
     return scenario_from_dict(scenario.to_dict(), source=f"random_scenario({seed})")
+
+
+# ------------------------------------------------------------------ families beyond Table II
+@dataclass(frozen=True)
+class Family:
+    """A kind of mission outside Table II's draw (``family_scenario``). Sides are drawn as
+    integers in ``sides`` (both W and H) or, for ``thin``, one side in ``sides`` and the
+    other in ``short``; ``blocks`` is the range of the grid's share under obstacle blocks and
+    walls; ``dynamic``, ``fail`` and ``join`` as ``random_scenario``'s flags."""
+
+    name: str
+    sides: tuple[int, int] = (20, 35)
+    uavs: tuple[int, int] = (3, 7)
+    short: Optional[tuple[int, int]] = None
+    blocks: Optional[tuple[float, float]] = None
+    dynamic: bool = False
+    fail: bool = False
+    join: bool = False
+
+
+FAMILIES: dict[str, Family] = {f.name: f for f in (
+    Family("large", sides=(40, 60), uavs=(3, 7)),
+    Family("team", sides=(25, 45), uavs=(8, 12)),
+    Family("blocks", sides=(25, 50), uavs=(3, 8), blocks=(0.05, 0.20)),
+    Family("dynamic", sides=(26, 50), uavs=(3, 8), dynamic=True),
+    Family("failure", sides=(26, 50), uavs=(3, 8), fail=True),
+    Family("join", sides=(26, 50), uavs=(2, 8), join=True),
+    Family("thin", sides=(40, 60), short=(6, 14), uavs=(2, 6)),
+)}
+
+
+def _reach(free: np.ndarray, seed_cell: tuple[int, int]) -> np.ndarray:
+    """Free cells 8-connected to ``seed_cell`` ((y, x)), by repeated dilation."""
+    seen = np.zeros_like(free)
+    seen[seed_cell] = True
+    while True:
+        p = np.pad(seen, 1)
+        grown = p[1:-1, 1:-1].copy()
+        for dy in (0, 1, 2):
+            for dx in (0, 1, 2):
+                grown |= p[dy:dy + free.shape[0], dx:dx + free.shape[1]]
+        grown &= free
+        if (grown == seen).all():
+            return seen
+        seen = grown
+
+
+def obstacle_blocks(rng: np.random.Generator, width: int, height: int,
+                    share: float) -> np.ndarray:
+    """An ``(H, W)`` bool map with about ``share`` of the cells under obstacle blocks
+    (rectangles 2-7 cells a side) and walls (1-2 cells thick, a quarter to two thirds of the
+    grid long), placed at random; a piece that would cut the free cells in two is not placed,
+    so every free cell stays reachable."""
+    blocked = np.zeros((height, width), dtype=bool)
+    target = int(round(share * width * height))
+    tries = 0
+    while blocked.sum() < target and tries < 400:
+        tries += 1
+        if rng.random() < 0.6:
+            bw, bh = int(rng.integers(2, 8)), int(rng.integers(2, 8))
+        else:
+            length = int(rng.integers(max(2, width // 4), max(3, 2 * width // 3) + 1))
+            thick = int(rng.integers(1, 3))
+            bw, bh = (length, thick) if rng.random() < 0.5 else (thick, min(length, height - 2))
+        bw, bh = min(bw, width - 1), min(bh, height - 1)
+        x, y = int(rng.integers(0, width - bw + 1)), int(rng.integers(0, height - bh + 1))
+        trial = blocked.copy()
+        trial[y:y + bh, x:x + bw] = True
+        free = ~trial
+        if free.sum() < 0.5 * width * height:
+            continue
+        ys, xs = np.nonzero(free)
+        if _reach(free, (int(ys[0]), int(xs[0]))).sum() != free.sum():
+            continue
+        blocked = trial
+    return blocked
+
+
+def family_scenario(family: str | Family, seed: int, *, max_steps: Optional[int] = None,
+                    name: Optional[str] = None) -> Scenario:
+    """A random, valid mission of ``family`` (a ``FAMILIES`` name or a ``Family``) drawn from
+    ``seed``: radii in {1, 2, 3}, tau = 0.99, starts drawn by the world from the seed.
+    ``max_steps`` defaults to ``max(300, 5 x`` the area lower bound``)`` (large grids with small
+    teams need more than Table II's 300)."""
+    if isinstance(family, str) and family not in FAMILIES:
+        raise ValueError(f"unknown family {family!r}; choose one of {', '.join(FAMILIES)}")
+    fam = FAMILIES[family] if isinstance(family, str) else family
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0xFA31]))
+    long_side = int(rng.integers(fam.sides[0], fam.sides[1] + 1))
+    if fam.short is not None:
+        short = int(rng.integers(fam.short[0], fam.short[1] + 1))
+        width, height = (long_side, short) if rng.random() < 0.5 else (short, long_side)
+    else:
+        width, height = long_side, int(rng.integers(fam.sides[0], fam.sides[1] + 1))
+    blocked = np.zeros((height, width), dtype=bool)
+    if fam.blocks is not None:
+        blocked = obstacle_blocks(rng, width, height, float(rng.uniform(*fam.blocks)))
+    ys, xs = np.nonzero(blocked)
+    static = tuple((int(x), int(y)) for x, y in zip(xs, ys))
+    n = int(rng.integers(fam.uavs[0], fam.uavs[1] + 1))
+    radii = [int(rng.choice(TABLE2_RADII)) for _ in range(n)]
+    free = width * height - len(static)
+    dyn = DynamicObstacles()
+    movers = 0
+    if fam.dynamic:
+        movers = int(rng.integers(2, max(3, free // 150) + 1))
+        appear = float(rng.choice((0.0, 0.001, 0.002))) if rng.random() < 0.5 else 0.0
+        dyn = DynamicObstacles(count=movers, move_prob=round(float(rng.uniform(0.2, 0.8)), 2),
+                               appear_rate=appear, lifetime=int(rng.integers(3, 12)))
+    bound = lower_bound_steps(free - movers, TABLE2_THRESHOLD, radii)
+    limit = int(max_steps) if max_steps is not None else max(300, 5 * bound)
+    events: list[Event] = []
+    if fam.fail:
+        lo, hi = 3, max(4, bound // 2)
+        events.append(Event(step=int(rng.integers(lo, hi + 1)), fail=int(rng.integers(n))))
+    if fam.join:
+        lo, hi = 3, max(4, bound // 2)
+        events.append(Event(step=int(rng.integers(lo, hi + 1)),
+                            join=UavSpec(id=n, radius=int(rng.choice(TABLE2_RADII)))))
+    scenario = Scenario(name=name or f"{fam.name}-{int(seed)}", seed=int(seed), width=width,
+                        height=height, uavs=tuple(UavSpec(id=i, radius=r)
+                                                  for i, r in enumerate(radii)),
+                        threshold=TABLE2_THRESHOLD, max_steps=limit, static_obstacles=static,
+                        dynamic=dyn, events=tuple(events))
+    return scenario_from_dict(scenario.to_dict(), source=f"family_scenario({fam.name}, {seed})")
