@@ -1,8 +1,10 @@
-"""Link safety of the bridge core (ROS-free) against the test autopilot peer on UDP 127.0.0.1:
-a heartbeat timeout leads to a hold command within the timeout and no more moves; garbage on
+"""Link safety of the bridge core (ROS-free) against the vehicle model on UDP 127.0.0.1: after a
+heartbeat timeout nothing more is sent (the vehicle's own failsafe acts), the bridge's hold
+follows once the link is back, no more moves; garbage on
 the link (random bytes, bad CRC, unknown ids, truncated packets, foreign systems, nonsense
 positions, unexpected protocol packets) is counted and survived."""
 import random
+import time
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as M
@@ -15,30 +17,43 @@ PATH = [(0, 0), (1, 0), (2, 1), (3, 1), (3, 2)]
 LATER = PATH + [(4, 2), (4, 3), (5, 3)]   # cells the simulator still sends after the loss
 
 
-@pytest.mark.parametrize("autopilot,hold", [("ardupilot", (1.0, 17.0, 0.0)),   # BRAKE
-                                            ("px4", (1.0, 4.0, 3.0))])         # AUTO LOITER
-def test_link_loss_commands_a_hold_within_the_timeout(autopilot, hold):
+@pytest.mark.parametrize("autopilot,hold,failsafe", [
+    ("ardupilot", (1.0, 17.0, 0.0), ("gcs_loss", "BRAKE")),      # FS_GCS_ENABLE 7: brake
+    ("px4", (1.0, 4.0, 3.0), ("offboard_loss", "HOLD"))])        # COM_OBL_RC_ACT 5: hold
+def test_link_loss_sends_nothing_and_the_vehicles_own_failsafe_acts(autopilot, hold, failsafe):
+    """The vehicle's downlink dies (the bridge hears nothing, the vehicle still hears the
+    bridge): after heartbeat_timeout_s the bridge sends nothing at all, not even its heartbeat,
+    so the vehicle's own failsafe acts; once the link is back the bridge's hold follows."""
     peer = AutopilotPeer(0, autopilot=autopilot).start()
     try:
         core = make_core(peer, heartbeat_timeout_s=1.5)
         assert run(core, lambda: flown(core, PATH[-1]), 15, PathFeed(PATH))
-        peer.heartbeats = False                          # the vehicle goes silent
-        hb_before = peer.hb_out_t
+        t_cut = time.monotonic()
+        peer.cut_out = True                              # vehicle -> bridge: dead
         feed = PathFeed(LATER, period_s=0.1)
+        t_lost = []
 
-        def hold_seen():
-            return any(c["command"] == M.MAV_CMD_DO_SET_MODE and c["params"][:3] == hold
-                       for c in peer.commands)
-        assert run(core, hold_seen, 4, feed), core.phase
-        t_last_hb = peer.hb_out_t
-        assert t_last_hb is not None and t_last_hb >= hb_before
-        t_hold = next(c["t"] for c in peer.commands if c["params"][:3] == hold)
-        assert 1.5 <= t_hold - t_last_hb <= 1.5 + 0.15, t_hold - t_last_hb
-        assert core.link_lost and core.phase == "holding"
-        assert [e for e in core.events if e[0] == "link_lost"]
-        run(core, lambda: False, 0.8, feed)              # cells keep coming: none is flown
-        assert all(s["t"] < t_hold for s in peer.setpoints)
-        assert peer.mode == ("BRAKE" if autopilot == "ardupilot" else "HOLD")
+        def note(c):
+            if c.link_lost and not t_lost:
+                t_lost.append(time.monotonic())
+        assert run(core, lambda: bool(peer.failsafes.events), 6, feed, each=note), core.phase
+        assert core.link_lost and core.phase == "holding" and t_lost
+        assert 1.5 <= t_lost[0] - peer.hb_out_t <= 1.5 + 0.15, t_lost[0] - peer.hb_out_t
+        assert t_lost[0] - t_cut <= 1.5 + 0.05
+        when, which, action = peer.failsafes.events[0]
+        assert (which, action) == failsafe and peer.mode == action
+        if autopilot == "ardupilot":                     # FS_GCS_TIMEOUT after the last GCS heartbeat
+            assert 2.0 <= when - peer.heartbeats_in[-1] <= 2.0 + 0.1
+        run(core, lambda: False, 0.5, feed)              # cells keep coming: nothing is sent
+        after = [(t, k) for t, k in peer.rx_log if t > t_lost[0] + 0.02]
+        assert after == [], after[:5]
+        assert not any(c["params"][:3] == hold and c["t"] > t_cut for c in peer.commands)
+        peer.cut_out = False                             # the link is back: the second line
+        assert run(core, lambda: any(c["params"][:3] == hold and c["t"] > t_cut
+                                     for c in peer.commands), 3, feed)
+        assert ("link_regained", "heartbeats again") in core.events
+        assert all(s["t"] < t_lost[0] for s in peer.setpoints)   # no move after the loss
+        assert core.phase == "holding" and peer.mode == action
     finally:
         peer.stop()
 

@@ -157,13 +157,14 @@ def test_three_uav_ros_mission_through_three_bridges(tmp_path, monkeypatch):
         mission.start()
         wait(lambda: len(peers[0].setpoints) >= 4, 40, "UAV 0's first moves")
         peers[0].heartbeats = False                       # UAV 0's autopilot goes silent
-        wait(lambda: any(c["params"][1] == 17.0 for c in peers[0].commands), 5, "UAV 0's hold")
+        wait(lambda: peers[0].failsafes.events, 8, "UAV 0's own failsafe")
         st = mission.wait_done(60)
         assert 0 not in st["alive"], st                   # the simulator failed UAV 0
         wait(lambda: watcher.state is not None and len(watcher.state.decision_order) == 0, 5,
              "the final state")
         wait(lambda: True in watcher.flags[(1, "arrived")][-1:], 20, "UAV 1 at its last cell")
         wait(lambda: True in watcher.flags[(2, "arrived")][-1:], 30, "UAV 2's mission flown")
+        modes = {u: p.mode for u, p in peers.items()}   # (once the bridges stop, their
     finally:
         stop_processes(bridges, grace_s=3.0)
         if mission is not None:
@@ -181,10 +182,15 @@ def test_three_uav_ros_mission_through_three_bridges(tmp_path, monkeypatch):
     cells0, worst0 = setpoint_cells(peers[0].setpoints, 12, 12, margin=3)
     assert all(0 <= x < 12 and 0 <= y < 12 for x, y in cells0)          # inside the fence
     assert dedup(cells0) == dedup(path0)[:len(dedup(cells0))] and len(dedup(cells0)) >= 3
-    t_hold = next(c["t"] for c in peers[0].commands if c["command"] == M.MAV_CMD_DO_SET_MODE
-                  and c["params"][1] == 17.0)
-    assert 1.5 <= t_hold - peers[0].hb_out_t <= 1.5 + 0.3, t_hold - peers[0].hb_out_t
-    assert all(s["t"] < t_hold for s in peers[0].setpoints)
+    # after its heartbeat timeout (1.5 s) the bridge sent nothing, not even its heartbeat, so
+    # the vehicle's own GCS failsafe (FS_GCS_ENABLE 7: BRAKE, FS_GCS_TIMEOUT 2 s) acted
+    t_silent = peers[0].hb_out_t + 1.5 + 0.3          # the timeout, with scheduling slack
+    late = [(t, k) for t, k in peers[0].rx_log if t > t_silent]
+    assert late == [], late[:5]
+    t_fs, which, action = peers[0].failsafes.events[0]
+    assert (which, action) == ("gcs_loss", "BRAKE") and peers[0].mode == "BRAKE"
+    assert 2.0 <= t_fs - peers[0].heartbeats_in[-1] <= 2.0 + 0.2
+    assert all(s["t"] < t_silent for s in peers[0].setpoints)
     assert watcher.flags[(0, "link_lost")][-1] is True
 
     # UAV 1 (PX4 OFFBOARD): its whole path, each setpoint on a cell centre
@@ -202,7 +208,7 @@ def test_three_uav_ros_mission_through_three_bridges(tmp_path, monkeypatch):
     assert len(wps) == len(dedup(path2))
     for m, cell in zip(wps, dedup(path2)):
         assert distance_m((m.x * 1e-7, m.y * 1e-7), cell_latlon(ORIGIN, CELL_M, HEADING, *cell)) < 0.1
-    assert peers[2].mode == "AUTO" and peers[2].setpoints == []
+    assert modes[2] == "AUTO" and peers[2].setpoints == []   # vehicles' failsafes act)
     last = watcher.positions[2][-1].point
     assert abs(last.x - path2[-1][0]) < 0.2 and abs(last.y - path2[-1][1]) < 0.2
     assert watcher.positions[2][-1].header.frame_id == "map"

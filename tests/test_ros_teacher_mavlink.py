@@ -163,7 +163,9 @@ def test_ros_mavlink_starts_one_bridge_per_uav_and_every_cell_is_sent(tmp_path):
         # a setpoint on the centre of every cell of the path, in order, none outside the grid
         assert dedup(cells) == dedup(path), (uid, dedup(cells), dedup(path), log[-2000:])
         assert worst < 0.1 and all(0 <= x < 8 and 0 <= y < 6 for x, y in cells)
-        assert peer.armed and peer.mode == "GUIDED"
+        # GUIDED while the bridge ran; 2 s after it stopped the vehicle's own GCS failsafe brakes
+        assert peer.armed and [m for _, m in peer.modes][:1] == ["GUIDED"]
+        assert peer.mode == "GUIDED" or peer.failsafes.events[0][1:] == ("gcs_loss", "BRAKE")
         assert {sp["mode"] for sp in peer.setpoints} == {"GUIDED"}
         last = cell_latlon(ORIGIN, CELL_M, HEADING, *path[-1])
         assert distance_m(tuple(peer.pos[:2]), last) < 1.0      # flown to its last cell

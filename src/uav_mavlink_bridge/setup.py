@@ -33,6 +33,7 @@ setup(
     entry_points={
         "console_scripts": [
             "bridge_node = uav_mavlink_bridge.bridge_node:main",
+            "vehicle_sim = uav_mavlink_bridge.vehicle_cli:main",
         ],
     },
 )

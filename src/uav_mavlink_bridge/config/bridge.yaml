@@ -29,3 +29,7 @@
     mission_retries: 5          # [-] resends in a row of one mission packet
     position_rate_hz: 5.0       # [Hz] rate asked of GLOBAL_POSITION_INT / LOCAL_POSITION_NED; 0: leave it
     fail_uav_on_link_loss: true # [-] call /swarm/fail_uav when the link is lost
+    failsafe_set: false         # [-] write the vehicle's link-loss failsafe (PARAM_SET, checked by the PARAM_VALUE echo)
+    failsafe_action: land       # [-] what failsafe_set writes: land, rtl or hold
+    failsafe_timeout_s: 5.0     # [s] the link-loss timeout failsafe_set writes (FS_GCS_TIMEOUT / COM_DL_LOSS_T)
+    allow_unsafe_failsafe: false # [-] fly although a lost link would make the vehicle do nothing

@@ -18,8 +18,12 @@ takes its UAV's cells from it. Publishes, relative to the namespace:
   next round waits until every flying UAV's ``arrived_step`` equals the step it published (a
   plain ``arrived`` may still be true from the step before when the new state goes out).
 * ``link_lost`` (std_msgs/Bool, latched): true once no heartbeat came for
-  ``heartbeat_timeout_s``; the bridge then commands a hold and asks the simulator to fail the
-  UAV through ``/swarm/fail_uav`` (uav_coverage_msgs/FailUav) when that service is there.
+  ``heartbeat_timeout_s``; the bridge then sends nothing more to the vehicle (its own failsafe
+  acts), commands a hold if the link comes back, and asks the simulator to fail the UAV
+  through ``/swarm/fail_uav`` (uav_coverage_msgs/FailUav) when that service is there.
+At connect the vehicle's link-loss failsafe parameters are read (``failsafe``); one that would
+do nothing stops the node with one line naming it and exit status 2, unless
+``allow_unsafe_failsafe``; ``failsafe_set`` writes safe values first.
 """
 from __future__ import annotations
 
@@ -39,6 +43,7 @@ from .commands import AUTOPILOTS
 from .config import MODES, BridgeConfig, ConfigError
 from .core import BridgeCore, SwarmView
 from .link import ConnectionStringError, MavLink, is_datagram, open_transport
+from .mav_params import ACTIONS
 
 TICK_S = 0.02            # [s] how often the link is read and the state machines run (50 Hz)
 FAIL_RETRY_S = 1.0       # [s] between tries to reach /swarm/fail_uav
@@ -82,12 +87,24 @@ PARAMS = (
     Param("position_rate_hz", 5.0, "Hz", "rate asked of the vehicle's position message; 0: "
           "leave it", 0.0, 50.0),
     Param("fail_uav_on_link_loss", True, "-", "call /swarm/fail_uav when the link is lost"),
+    Param("failsafe_set", False, "-", "write the vehicle's link-loss failsafe parameters "
+          "(PARAM_SET, checked by the PARAM_VALUE echo) to failsafe_action at connect"),
+    Param("failsafe_action", "land", "-", "what failsafe_set writes: land, rtl or hold",
+          choices=ACTIONS),
+    Param("failsafe_timeout_s", 5.0, "s", "the link-loss timeout failsafe_set writes "
+          "(FS_GCS_TIMEOUT / COM_DL_LOSS_T)", 2.0, 60.0),
+    Param("allow_unsafe_failsafe", False, "-", "fly although the vehicle's failsafe would do "
+          "nothing on link loss (else the bridge refuses the mission, naming the parameter)"),
 )
 # Flags latched (REP-2003 style): a late subscriber gets the current value at once.
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # The simulator's state: RELIABLE like its publisher, deep enough for a burst of fast steps.
 STATES = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class FailsafeRefused(ParamError):
+    """The vehicle's link-loss failsafe would do nothing: the bridge does not fly it."""
 
 
 def bridge_config(p: dict) -> BridgeConfig:
@@ -165,6 +182,8 @@ class BridgeNode(Node):
             kind, detail = core.events.pop(0)
             if kind == "link_lost" and self.p["fail_uav_on_link_loss"]:
                 self._request_fail()
+            elif kind == "refused":      # the one line, then exit 2 (run_node logs it)
+                raise FailsafeRefused(detail)
 
     def _flags(self) -> None:
         for name, pub in (("arrived", self.arrived_pub), ("link_lost", self.lost_pub)):

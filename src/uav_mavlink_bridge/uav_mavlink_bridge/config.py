@@ -8,6 +8,7 @@ from dataclasses import dataclass, fields
 
 from .commands import AUTOPILOTS
 from .link import ConnectionStringError, parse_connection
+from .mav_params import ACTIONS
 
 MODES = ("guided", "mission")
 MIN_HEARTBEAT_TIMEOUT_S = 1.5    # [s] heartbeats come at 1 Hz: one late one must not be a loss
@@ -47,6 +48,10 @@ class BridgeConfig:
     mission_item_timeout_s: float = 1.5  # [s] mission protocol timeout per packet
     mission_retries: int = 5             # [-] resends in a row of a mission packet
     position_rate_hz: float = 5.0        # [Hz] rate asked of the position message; 0: do not ask
+    failsafe_set: bool = False           # [-] write the vehicle's link-loss failsafe (failsafe_action)
+    failsafe_action: str = "land"        # [-] land, rtl or hold: what failsafe_set writes
+    failsafe_timeout_s: float = 5.0      # [s] the link-loss timeout failsafe_set writes
+    allow_unsafe_failsafe: bool = False  # [-] fly although a lost link would make the vehicle do nothing
 
     def validate(self) -> "BridgeConfig":
         """Raise ConfigError naming the parameter; return self."""
@@ -57,6 +62,12 @@ class BridgeConfig:
         if self.autopilot not in AUTOPILOTS:
             raise ConfigError(f"parameter 'autopilot' = {self.autopilot!r} must be one of "
                               f"{', '.join(AUTOPILOTS)}")
+        if self.failsafe_action not in ACTIONS:
+            raise ConfigError(f"parameter 'failsafe_action' = {self.failsafe_action!r} must be "
+                              f"one of {', '.join(ACTIONS)}")
+        if not 2.0 <= self.failsafe_timeout_s <= 60.0:
+            raise ConfigError(f"parameter 'failsafe_timeout_s' = {self.failsafe_timeout_s:g} [s] "
+                              "must be in 2..60 (FS_GCS_TIMEOUT / COM_DL_LOSS_T)")
         if self.mode not in MODES:
             raise ConfigError(f"parameter 'mode' = {self.mode!r} must be one of {', '.join(MODES)}")
         try:

@@ -5,12 +5,17 @@ Driven by two calls: ``on_state(SwarmView, now)`` for every ``/swarm/state`` and
 (1 Hz), watches the vehicle's heartbeat, drives commands, mission transfers and the setpoint
 stream. Read back: ``position`` (grid cells + altitude), ``arrived``, ``arrived_step``,
 ``link_lost``, ``phase``, ``stats()``; ``events`` (drained by the caller) says what happened
-once: link_lost, link_regained, hold, flying, mission_uploaded, error.
+once: link_lost, link_regained, hold, flying, mission_uploaded, refused, error.
 
-Phases: connecting -> ready -> (guided) setup -> [climbing] -> flying, PX4 first streaming;
+Link loss: once no vehicle heartbeat came for ``heartbeat_timeout_s`` nothing more goes out
+(no heartbeat, no command, no setpoint): the vehicle's own failsafe, read and checked at
+connect (``failsafe.FailsafeCheck``), acts on the silence; if the link comes back, the
+bridge's own hold (BRAKE / AUTO LOITER) is the second line.
+
+Phases: connecting -> checking (the failsafe parameters) -> ready -> (guided) setup -> [climbing] -> flying, PX4 first streaming;
 (mission) uploading -> verifying -> starting -> flying, or uploaded when ``arm`` is false;
 any -> holding (link lost, or the UAV failed in the simulator) and error (a required command
-or the mission failed); both are final.
+or the mission failed, or the failsafe check refused the vehicle); both are final.
 """
 from __future__ import annotations
 
@@ -104,6 +109,8 @@ class BridgeCore(FlightPhases):
         self.last_origin_request = -1e9
         self.transfer: Optional[MissionFlow] = None   # mission mode: upload + read back
         self.climb_needed = False
+        self.failsafe = None                   # the FailsafeCheck of the connect
+        self.link_down = False                 # between a heartbeat timeout and the next heartbeat
 
     # ------------------------------------------------------------------ inputs
     def on_state(self, view: SwarmView, now: float) -> None:
@@ -155,13 +162,17 @@ class BridgeCore(FlightPhases):
             except Exception as e:   # a packet with odd fields is counted, never a crash
                 self.link.stats.handler_errors += 1
                 self.log("debug", f"{msg.get_type()} ignored: {e!r}")
+        if self.monitor.check(now) == "lost":
+            self.link_lost = self.link_down = True
+            self._event("link_lost", f"no heartbeat for {self.cfg.heartbeat_timeout_s:g} s")
+            self._hold(f"link lost: no heartbeat for {self.cfg.heartbeat_timeout_s:g} s", now)
+        if self.link_down:
+            return                             # nothing over a dead link (see the module)
         if now - self.last_hb_out >= HEARTBEAT_PERIOD_S:
             self.link.send(gcs_heartbeat(self.link))
             self.last_hb_out = now
-        if self.monitor.check(now) == "lost":
-            self.link_lost = True
-            self._event("link_lost", f"no heartbeat for {self.cfg.heartbeat_timeout_s:g} s")
-            self._hold(f"link lost: no heartbeat for {self.cfg.heartbeat_timeout_s:g} s", now)
+        if self.failsafe is not None and not self.failsafe.finished:
+            self.failsafe.poll(now)
         if self.commands is not None:
             self.commands.poll(now)
         if self.transfer is not None:
@@ -193,7 +204,7 @@ class BridgeCore(FlightPhases):
                    "GLOBAL_POSITION_INT": self._on_global_position,
                    "LOCAL_POSITION_NED": self._on_local_position,
                    "GPS_GLOBAL_ORIGIN": self._on_origin, "STATUSTEXT": self._on_statustext,
-                   }.get(kind)
+                   "PARAM_VALUE": self._on_param_value}.get(kind)
         if handler is None:
             self.n.ignored += 1
         else:
@@ -218,6 +229,7 @@ class BridgeCore(FlightPhases):
         if change == "up":
             self._connected(now)
         elif change == "regained":
+            self.link_down = False
             self._event("link_regained", "heartbeats again")
             self.log("warn", "link back; the UAV stays in hold (it left the mission)")
             self._push_hold()
@@ -262,6 +274,10 @@ class BridgeCore(FlightPhases):
         if origin != self.sp.ned_origin:
             self.log("info", f"vehicle EKF origin {origin[0]:.7f}, {origin[1]:.7f}")
             self.sp.ned_origin = origin
+
+    def _on_param_value(self, msg, now: float) -> None:
+        if self.failsafe is None or not self.failsafe.on_message(msg, now):
+            self.n.ignored += 1
 
     def _on_statustext(self, msg, now: float) -> None:
         self.log("info", f"vehicle: {msg.text}")

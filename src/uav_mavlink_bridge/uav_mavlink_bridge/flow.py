@@ -17,6 +17,7 @@ from __future__ import annotations
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from .commands import CommandQueue, CommandResult, mode_params
+from .failsafe import FailsafeCheck
 from .mission import MissionFlow, path_items
 
 PX4_PRESTREAM_S = 1.0        # [s] setpoints streamed before asking for OFFBOARD
@@ -38,11 +39,40 @@ class FlightPhases:
             self.commands.push("message interval", mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
                                (msg_id, 1e6 / self.cfg.position_rate_hz))   # failure: harmless
         if self.phase == "connecting":
-            self.phase = "ready"
+            self.phase = "checking"
+            cfg = self.cfg
+            self.failsafe = FailsafeCheck(
+                self.link.send, self.link.mav, (self.target_sys, self.target_comp or 1),
+                cfg.autopilot, cfg.mode, cfg.command_timeout_s, cfg.command_retries,
+                set_action=cfg.failsafe_action if cfg.failsafe_set else None,
+                loss_timeout_s=cfg.failsafe_timeout_s, log=self.log)
+            self.failsafe.start(now)
+
+    def _check_step(self) -> None:
+        """The failsafe parameters are in: fly, or refuse the vehicle with one line."""
+        f = self.failsafe
+        if not f.finished:
+            return
+        if f.unsafe is None:
+            self.log("info", f"vehicle failsafe: {f.detail}")
+        elif self.cfg.allow_unsafe_failsafe:
+            self.log("warn", f"vehicle failsafe unsafe, flying anyway (allow_unsafe_failsafe): "
+                             f"{f.unsafe}")
+        else:
+            line = (f"UAV {self.cfg.uav_id}: mission refused: {f.unsafe}; set failsafe_set:=true "
+                    "to write a safe failsafe_action, or allow_unsafe_failsafe:=true to fly anyway")
+            self.log("error", line)
+            self.phase = "error"
+            self._event("refused", line)
+            return
+        self.phase = "ready"
 
     def _phase_step(self, now: float) -> None:
         cfg, ph = self.cfg, self.phase
         if ph in ("connecting", "holding", "error", "uploaded"):
+            return
+        if ph == "checking":
+            self._check_step()
             return
         if cfg.autopilot == "px4" and self.sp.ned_origin is None:
             if now - self.last_origin_request >= ORIGIN_REQUEST_PERIOD_S:
@@ -152,7 +182,11 @@ class FlightPhases:
         self.queue.clear()
         self.transfer = None
         self._event("hold", reason)
-        self._push_hold()
+        if self.link_down:
+            if self.commands is not None:
+                self.commands.clear()          # the hold goes out if the link comes back
+        else:
+            self._push_hold()
 
     def _push_hold(self) -> None:
         if self.commands is None:
