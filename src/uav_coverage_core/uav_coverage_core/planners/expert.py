@@ -18,9 +18,10 @@ free move scores 100, a move that loses one step's worth of coverage about 37. B
 The plan is kept across steps but always checked against the snapshot: it is made again when
 the UAVs (ids, radii) change (failure, join), when covered cells were lost (``lose_coverage``),
 when a step was skipped or the planner was restarted, or when a UAV that did not follow the
-expert's advice (another policy moved it) is far from its route. A waypoint that stays out of
-reach (blocked twice, or under an obstacle) is given up, and waypoints whose footprint holds
-no uncovered cell any more are skipped.
+expert's advice (another policy moved it) is far from its route, or when the snapshot's
+``plan_epoch`` is not the one the plan was made at. A waypoint that stays out of reach
+(blocked twice, or under an obstacle) is given up, and waypoints whose footprint holds no
+uncovered cell any more are skipped.
 """
 from __future__ import annotations
 
@@ -66,6 +67,7 @@ class _State:
     tracks: dict[int, _Track]
     step: int
     covered: np.ndarray
+    epoch: int = 0                  # the snapshot's plan_epoch when the plan was made
 
 
 @dataclass
@@ -118,6 +120,8 @@ class ExpertPlanner(Planner):
             reason = f"the plan is for step {st.step}, the snapshot is step {snap.step}"
         elif (st.covered & ~snap.covered).any():
             reason = "covered cells were lost"
+        elif st.epoch != snap.plan_epoch:
+            reason = f"the swarm asked for new plans from step {snap.plan_epoch}"
         else:
             return True
         self.last_replan_reason = reason
@@ -161,7 +165,8 @@ class ExpertPlanner(Planner):
         uncovered = ~snap.obstacles & ~snap.covered
         st = self._state
         if not self._valid(st, snap) or not self._advance(st, snap, uncovered):
-            st = _State(self._key(snap), self._new_plan(snap, uncovered), snap.step, snap.covered.copy())
+            st = _State(self._key(snap), self._new_plan(snap, uncovered), snap.step, snap.covered.copy(),
+                        snap.plan_epoch)
             self._advance(st, snap, uncovered)
         st.step, st.covered = snap.step, snap.covered.copy()
         self._state = st

@@ -12,14 +12,23 @@ snapshot at the first decision (and again when the UAVs change, covered cells ar
 is skipped, or a UAV is far from its route), and it follows the UAVs wherever they actually go.
 Every input is in the snapshot and the earlier claims, and the plan is deterministic, so every
 policy node of a swarm, the headless runner and the training pipeline (which replays each
-episode's steps in order) compute the same costs. A node that restarts mid-mission makes its
-plan from the state it finds (it may then differ from its neighbours' until they replan too).
+episode's steps in order) compute the same costs.
+
+A node that restarts mid-mission, or misses states, cannot rebuild the plan the others made
+steps ago: it makes its plan from the state it finds. ``fingerprint`` makes that observable
+(each intent carries it): the simulator counts the intents of a round whose fingerprint is not
+the swarm's most common one and, when any differ, moves the state's ``plan_epoch`` to the next
+step; every tracker whose plan was made at another epoch plans again from that state, so all
+agree again one round later. The plan thus depends only on the states since the last epoch,
+which every node has (the state is latched for late joiners).
 
 Training and flying feed it the same sequence of snapshots (each step's, in order); the costs
 of a UAV's candidates depend on the plan alone (not on this step's claims), so a node that
 scores only its own UAV gets the costs the headless runner gets for that UAV.
 """
 from __future__ import annotations
+
+import zlib
 
 import numpy as np
 
@@ -47,3 +56,28 @@ class PlanTracker:
         other routes do not sweep). Advances the plan to ``snap``; feed the snapshots of a
         mission in order. The earlier UAVs' claims this step do not change the costs."""
         return self._expert.plan_costs(snap, uav_id)
+
+    def fingerprint(self) -> int:
+        """A uint32 hash (CRC-32) of the whole plan state: the UAVs, the epoch and step it is
+        at, and per UAV its region, route, next waypoint and stuck count. Equal plans give
+        equal fingerprints in every process; 0 only before the first plan."""
+        st = self._expert._state
+        if st is None:
+            return 0
+        h = zlib.crc32(repr((st.key, int(st.epoch), int(st.step))).encode())
+        for uid in sorted(st.tracks):
+            tr = st.tracks[uid]
+            rg = tr.region
+            region = (int(rg.x0), int(rg.x1), int(rg.y0), int(rg.y1)) if rg is not None else ()
+            cells = [tr.last_cell or (-1, -1), tr.on_route or (-1, -1)]
+            head = (int(uid), int(tr.radius), region, int(tr.ptr), int(tr.stuck))
+            h = zlib.crc32(repr(head).encode(), h)
+            h = zlib.crc32(np.asarray(cells + list(tr.route), dtype=np.int32).tobytes(), h)
+        return h or 1
+
+
+def plan_fingerprint(planner) -> int:
+    """The fingerprint of the onboard lane plan a planner decided on (its ``plan``, a
+    ``PlanTracker``, as the student keeps); 0 for a planner without one."""
+    plan = getattr(planner, "plan", None)
+    return plan.fingerprint() if isinstance(plan, PlanTracker) else 0

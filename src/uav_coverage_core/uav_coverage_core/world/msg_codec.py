@@ -5,6 +5,14 @@ message from ``states_fields(world_snapshot)``; the policy node and the training
 reads the same messages back from bags with ``rosbags``) rebuild the Snapshot with
 ``snapshot_from_states(msg)``. Works on rclpy messages and on rosbags-deserialized ones alike,
 so the policy node and training decide on identical inputs.
+
+Packed states (``packed=True``, what the simulator sends over the radio): the two grids hold
+one bit per cell (``numpy.packbits``, little bit order, row-major ``y*width+x``) and each
+agent's ``path`` is empty, its ``moves`` holding ``dx, dy`` [cells] of every move since its
+start (int8 pairs, oldest first; the start is ``(x, y)`` less their sum). Unpacked states (the
+bags of older versions, the headless recorders) hold one byte per cell and the path as
+row-major indices; both rebuild the same Snapshot. Fields a message lacks (older bags) read
+as their defaults: not packed, ``plan_epoch`` 0.
 """
 from __future__ import annotations
 
@@ -14,16 +22,52 @@ from .grid import index_cell
 from .snapshot import AgentView, Snapshot
 
 
-def states_fields(snap: Snapshot, all_agents: list[dict] | None = None) -> dict:
+def path_moves(path_indices, width: int) -> np.ndarray:
+    """int8 ``[dx0, dy0, dx1, dy1, ...]`` [cells] of a path given as row-major indices."""
+    idx = np.asarray(path_indices, dtype=np.int64)
+    if idx.size < 2:
+        return np.zeros(0, dtype=np.int8)
+    xy = np.stack([idx % width, idx // width], axis=1)
+    return np.diff(xy, axis=0).astype(np.int8).ravel()
+
+
+def moves_path(x: int, y: int, moves, width: int) -> tuple:
+    """The cells of a path that ends at ``(x, y)`` after ``moves`` (``path_moves``)."""
+    d = np.asarray(moves, dtype=np.int64).reshape(-1, 2)
+    steps = np.concatenate([np.zeros((1, 2), dtype=np.int64), np.cumsum(d, axis=0)])
+    cells = steps - steps[-1] + np.array([int(x), int(y)])
+    return tuple((int(cx), int(cy)) for cx, cy in cells)
+
+
+def pack_grid(grid: np.ndarray) -> np.ndarray:
+    """One bit per cell (row-major, little bit order), ``ceil(W*H / 8)`` bytes."""
+    return np.packbits(np.asarray(grid, dtype=bool).ravel(), bitorder="little")
+
+
+def unpack_grid(data, width: int, height: int) -> np.ndarray:
+    """The ``(height, width)`` bool grid of ``pack_grid`` bytes."""
+    bits = np.unpackbits(np.asarray(data, dtype=np.uint8), count=width * height,
+                         bitorder="little")
+    return bits.reshape(height, width).astype(bool)
+
+
+def states_fields(snap: Snapshot, all_agents: list[dict] | None = None,
+                  packed: bool = False) -> dict:
     """The AgentStates fields of a snapshot. ``all_agents`` (optional) adds dead UAVs as dicts
-    ``{id, x, y, radius, alive=False, path}``; alive ones come from ``snap.agents``."""
+    ``{id, x, y, radius, alive=False, path}``; alive ones come from ``snap.agents``.
+    ``packed``: bit grids and paths as moves (module docstring)."""
     w = snap.width
     agents = [{"id": a.id, "x": a.cell[0], "y": a.cell[1], "radius": a.radius, "alive": True,
                "path": [c[1] * w + c[0] for c in a.path]} for a in snap.agents]
     if all_agents:
         alive = {a["id"] for a in agents}
-        agents += [a for a in all_agents if a["id"] not in alive]
+        agents += [dict(a) for a in all_agents if a["id"] not in alive]
     agents.sort(key=lambda a: a["id"])
+    for a in agents:
+        a["moves"] = path_moves(a["path"], w) if packed else np.zeros(0, dtype=np.int8)
+        if packed:
+            a["path"] = []
+    grid = pack_grid if packed else (lambda g: g.astype(np.uint8).ravel())
     return {
         "step": snap.step,
         "decision_order": list(snap.order),
@@ -31,38 +75,47 @@ def states_fields(snap: Snapshot, all_agents: list[dict] | None = None) -> dict:
         "width": snap.width,
         "height": snap.height,
         "threshold": float(snap.threshold),
-        "obstacles": snap.obstacles.astype(np.uint8).ravel(),
-        "covered": snap.covered.astype(np.uint8).ravel(),
+        "obstacles": grid(snap.obstacles),
+        "covered": grid(snap.covered),
         "coverage_history": np.asarray(snap.coverage_history, dtype=np.float32),
+        "packed": bool(packed),
+        "plan_epoch": int(snap.plan_epoch),
     }
 
 
 def snapshot_from_states(msg) -> Snapshot:
     """Rebuild the Snapshot from an AgentStates message (rclpy or rosbags object)."""
     w, h = int(msg.width), int(msg.height)
-    obstacles = np.asarray(msg.obstacles, dtype=np.uint8).reshape(h, w).astype(bool)
-    covered = np.asarray(msg.covered, dtype=np.uint8).reshape(h, w).astype(bool)
+    packed = bool(getattr(msg, "packed", False))
+    if packed:
+        obstacles, covered = unpack_grid(msg.obstacles, w, h), unpack_grid(msg.covered, w, h)
+    else:
+        obstacles = np.asarray(msg.obstacles, dtype=np.uint8).reshape(h, w).astype(bool)
+        covered = np.asarray(msg.covered, dtype=np.uint8).reshape(h, w).astype(bool)
     by_id = {int(a.id): a for a in msg.agents}
     agents = []
     for uid in msg.decision_order:
         a = by_id[int(uid)]
         if not a.alive:
             continue
-        path = tuple(index_cell(int(i), w) for i in a.path) or ((int(a.x), int(a.y)),)
+        if packed:
+            path = moves_path(a.x, a.y, a.moves, w)
+        else:
+            path = tuple(index_cell(int(i), w) for i in a.path) or ((int(a.x), int(a.y)),)
         agents.append(AgentView(int(a.id), (int(a.x), int(a.y)), int(a.radius), path))
     # float32 on the wire: keep the history as the message holds it so both sides agree
     history = tuple(float(c) for c in np.asarray(msg.coverage_history, dtype=np.float32))
     return Snapshot(int(msg.step), w, h, float(np.float32(msg.threshold)), obstacles, covered,
-                    tuple(agents), history)
+                    tuple(agents), history, int(getattr(msg, "plan_epoch", 0)))
 
 
-def snapshot_roundtrip(snap: Snapshot) -> Snapshot:
+def snapshot_roundtrip(snap: Snapshot, packed: bool = False) -> Snapshot:
     """The snapshot as a receiver of its message sees it (float32 threshold and history).
     The headless runner decides on this, so headless and ROS missions are identical."""
     class _Msg:
         pass
 
-    fields = states_fields(snap)
+    fields = states_fields(snap, packed=packed)
     m = _Msg()
     for k, v in fields.items():
         setattr(m, k, v)

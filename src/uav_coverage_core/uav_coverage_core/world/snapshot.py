@@ -39,6 +39,8 @@ class Snapshot:
     covered:   ``(height, width)`` bool, True where the cell has been covered.
     agents:    the alive UAVs, in decision order for this step.
     coverage_history: C(0..step).
+    plan_epoch: the step from which every onboard lane plan must be made anew (0: the start);
+        the simulator moves it when the drones' plans disagree (``planners.plan_tracker``).
     """
 
     step: int
@@ -49,6 +51,7 @@ class Snapshot:
     covered: np.ndarray
     agents: tuple[AgentView, ...]
     coverage_history: tuple[float, ...] = field(default=())
+    plan_epoch: int = 0
 
     @property
     def order(self) -> tuple[int, ...]:
