@@ -320,3 +320,32 @@ def test_typestore_lookup(tmp_path, monkeypatch):
         ts.find_msg_dir()
     with pytest.raises(FileNotFoundError, match="no .msg files"):
         ts.types_from_msg_dir(tmp_path)
+
+
+def test_values_come_from_the_values_topic_when_the_chain_carries_none(tmp_path):
+    """A live swarm's chain intents carry no values (radio); the recorder's
+    ``/swarm/intent_values`` copy gives them. A UAV without values still claims its cell."""
+    from uav_coverage_core.topics import INTENT_VALUES_TOPIC
+
+    world = World(scenario(events=()))
+    planner = GreedyPlanner()
+    snap = snapshot_roundtrip(world.snapshot())
+    with MissionBagWriter(tmp_path / "split") as bag:
+        bag.write_states(snap)
+        claimed = {}
+        for uid in snap.order:
+            v = planner.score(snap, uid, claimed)
+            cell = choose(v, blocked_cells(snap, uid, claimed), snap.agent(uid).cell)
+            bag.write_intent(snap.step, ActionValues(uid, (), (), (), "greedy"), cell,
+                             plan_fingerprint=77)
+            if uid != snap.order[1]:          # UAV 1's node did not publish its values
+                bag.write_intent(snap.step, v, cell, topic=INTENT_VALUES_TOPIC)
+            claimed[uid] = cell
+    record = read_mission(tmp_path / "split")
+    assert record.counts[INTENT_VALUES_TOPIC] == len(snap.order) - 1
+    rows = list(iter_decisions(record))
+    assert [r.uav_id for r in rows] == [u for u in snap.order if u != snap.order[1]]
+    last = rows[-1]
+    assert last.claimed == {u: claimed[u] for u in snap.order[:-1]}
+    np.testing.assert_allclose(last.values.scores,
+                               planner.score(snap, last.uav_id, last.claimed).scores, rtol=1e-6)

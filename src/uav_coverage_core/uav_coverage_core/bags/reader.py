@@ -1,6 +1,8 @@
 """Read mission bags back: every step's ``AgentStates`` as the Snapshot the deciders saw
 (``msg_codec.snapshot_from_states``), the intents of the step in arrival order with the values
-of every candidate, and the status. ``iter_decisions`` turns a mission into training rows.
+of every candidate, and the status. The values come with the intent on ``/swarm/intents``
+(older bags, headless recordings) or, where the chain's intents carry none (live swarms, to
+save radio), from the same intent on ``/swarm/intent_values``. ``iter_decisions`` turns a mission into training rows.
 
 Sources: bags with a metadata.yaml, and bags cut off by a kill (an ``.mcap`` without one),
 decoded with the definitions stored in the bag. MCAP files are streamed with the ``mcap``
@@ -24,9 +26,10 @@ from ..world.grid import Cell
 from ..world.msg_codec import snapshot_from_states
 from ..world.snapshot import Snapshot
 from .recover import scan_mcap
+from ..topics import INTENT_VALUES_TOPIC
 from .typestore import INTENT_TOPIC, STATE_TOPIC, STATUS_TOPIC, mission_typestore
 
-MISSION_TOPIC_NAMES = (STATE_TOPIC, INTENT_TOPIC, STATUS_TOPIC)
+MISSION_TOPIC_NAMES = (STATE_TOPIC, INTENT_TOPIC, STATUS_TOPIC, INTENT_VALUES_TOPIC)
 
 
 @dataclass(frozen=True)
@@ -216,6 +219,7 @@ def read_mission(path: str | Path) -> MissionRecord:
     statuses: dict[int, tuple[int, object]] = {}
     intents: list[IntentRecord] = []
     seen_intents: set[tuple[int, int, int]] = set()
+    valued: dict[tuple[int, int, int], ActionValues] = {}
     for t, _, topic, msg in messages:
         step = int(msg.step)
         if topic == STATE_TOPIC:
@@ -231,12 +235,21 @@ def read_mission(path: str | Path) -> MissionRecord:
                                         int(msg.attempt), str(msg.source),
                                         float(msg.decision_time_ms), _values(msg), t))
             counts[topic] += 1
+        elif topic == INTENT_VALUES_TOPIC:
+            key = (step, int(msg.uav_id), int(msg.attempt))
+            if key not in valued:
+                valued[key] = _values(msg)
+                counts[topic] += 1
         else:
             if step not in statuses:
                 counts[topic] += 1
             statuses[step] = (t, msg)    # the last one of a step wins (the final "done")
     orphans = []
-    for rec in intents:
+    for k, rec in enumerate(intents):
+        extra = valued.get((rec.step, rec.uav_id, rec.attempt))
+        if extra is not None and not rec.values.cells:
+            rec = intents[k] = IntentRecord(rec.step, rec.uav_id, rec.cell, rec.attempt,
+                                            rec.source, rec.decision_time_ms, extra, rec.t_ns)
         if rec.step in steps:
             steps[rec.step].intents.append(rec)
         else:
@@ -257,7 +270,8 @@ def read_missions(root: str | Path) -> Iterator[MissionRecord]:
 # ---------------------------------------------------------------------- training rows
 def iter_decisions(record: MissionRecord, attempts: str = "first") -> Iterator[DecisionRow]:
     """The decisions of every step in decision order, each with the cells of the UAVs before
-    it in that order (what the decider was told was claimed).
+    it in that order (what the decider was told was claimed). An intent recorded without
+    values (a live drone that did not publish them) claims its cell but gives no row.
 
     attempts: ``first`` uses each UAV's first intent of the step (attempt 0), as decided in
               the chain; ``final`` its last one (after corrective re-queries), with the earlier
@@ -282,5 +296,6 @@ def iter_decisions(record: MissionRecord, attempts: str = "first") -> Iterator[D
             rec = chosen.get(uid)
             if rec is None:
                 continue        # no intent (missing in the round): nothing to learn from
-            yield DecisionRow(snap, uid, dict(claimed), rec.values, rec.cell)
+            if rec.values.cells:
+                yield DecisionRow(snap, uid, dict(claimed), rec.values, rec.cell)
             claimed[uid] = rec.cell

@@ -219,6 +219,13 @@ class MissionBagWriter:
         self.close()   # also on an exception: what was written stays a readable bag
 
     # ------------------------------------------------------------ mission topics
+    def _new(self, msgtype: str, **fields):
+        """A rosbags message of ``msgtype``; fields its definition lacks (an interface folder
+        of an older version) are left out."""
+        cls = self.typestore.types[msgtype]
+        known = getattr(cls, "__dataclass_fields__", fields)
+        return cls(**{k: v for k, v in fields.items() if k in known})
+
     def _header(self, t_ns: int):
         T = self.typestore.types
         stamp = T["builtin_interfaces/msg/Time"](sec=int(t_ns // 1_000_000_000),
@@ -227,32 +234,38 @@ class MissionBagWriter:
 
     def write_states(self, snap: Snapshot, *, dead: Sequence[dict] = (), deciding: bool = True,
                      t_ns: Optional[int] = None) -> int:
-        """``/swarm/state`` for ``snap`` (``msg_codec.states_fields``). ``dead``: failed UAVs
-        as ``{id, x, y, radius, alive=False, path}`` dicts; ``deciding=False`` (the mission is
-        over) sends an empty decision order, as the simulator does."""
-        T = self.typestore.types
+        """``/swarm/state`` for ``snap`` (``msg_codec.states_fields``, unpacked, no wait lists:
+        strict chaining). ``dead``: failed UAVs as ``{id, x, y, radius, alive=False, path}``
+        dicts; ``deciding=False`` (the mission is over) sends an empty decision order, as the
+        simulator does."""
         f = states_fields(snap, list(dead))
         t = self.stamp() if t_ns is None else int(t_ns)
-        agents = [T[AGENT_STATE_TYPE](id=int(a["id"]), x=int(a["x"]), y=int(a["y"]),
-                                      radius=int(a["radius"]), alive=bool(a["alive"]),
-                                      path=np.asarray(a["path"], dtype=np.int32))
+        agents = [self._new(AGENT_STATE_TYPE, id=int(a["id"]), x=int(a["x"]), y=int(a["y"]),
+                            radius=int(a["radius"]), alive=bool(a["alive"]),
+                            path=np.asarray(a["path"], dtype=np.int32),
+                            moves=np.asarray(a["moves"], dtype=np.int8))
                   for a in f["agents"]]
-        msg = T[STATES_TYPE](
-            header=self._header(t), step=int(f["step"]),
+        none = np.zeros(0, dtype=np.uint32)
+        msg = self._new(
+            STATES_TYPE, header=self._header(t), step=int(f["step"]),
             decision_order=np.asarray(f["decision_order"] if deciding else [], dtype=np.uint32),
             agents=agents, width=int(f["width"]), height=int(f["height"]),
             threshold=float(f["threshold"]),
             obstacles=np.ascontiguousarray(f["obstacles"], dtype=np.uint8),
             covered=np.ascontiguousarray(f["covered"], dtype=np.uint8),
-            coverage_history=np.asarray(f["coverage_history"], dtype=np.float32))
+            coverage_history=np.asarray(f["coverage_history"], dtype=np.float32),
+            packed=False, plan_epoch=int(f["plan_epoch"]), wait_count=none, wait_for=none)
         return self.write(STATE_TOPIC, STATES_TYPE, msg, t)
 
     def write_intent(self, step: int, values: ActionValues, cell: Cell, *, attempt: int = 0,
                      decision_time_ms: float = 0.0, source: Optional[str] = None,
+                     plan_fingerprint: int = 0, topic: str = INTENT_TOPIC,
                      t_ns: Optional[int] = None) -> int:
         """``/swarm/intents``: UAV ``values.uav_id`` moves to ``cell`` [grid cell] at ``step``,
         with the score [Q 0..100] and reason of every candidate; ``source`` defaults to
-        ``values.source``; ``decision_time_ms`` [ms] the backend's wall time."""
+        ``values.source``; ``decision_time_ms`` [ms] the backend's wall time;
+        ``plan_fingerprint`` that of the onboard plan (0: none); ``topic`` another intent topic
+        (``/swarm/intent_values``)."""
         T = self.typestore.types
         t = self.stamp() if t_ns is None else int(t_ns)
         items = []
@@ -263,29 +276,30 @@ class MissionBagWriter:
                                  f"{score}; scores must be finite (Q in [0, 100])")
             items.append(T[ACTION_VALUE_TYPE](x=int(x), y=int(y), score=score,
                                               reason=str(reason)))
-        msg = T[INTENT_TYPE](header=self._header(t), step=int(step), uav_id=int(values.uav_id),
-                             x=int(cell[0]), y=int(cell[1]), attempt=min(int(attempt), 255),
-                             source=str(source if source is not None else values.source),
-                             decision_time_ms=float(decision_time_ms), values=items)
-        return self.write(INTENT_TOPIC, INTENT_TYPE, msg, t)
+        msg = self._new(INTENT_TYPE, header=self._header(t), step=int(step),
+                        uav_id=int(values.uav_id), x=int(cell[0]), y=int(cell[1]),
+                        attempt=min(int(attempt), 255),
+                        source=str(source if source is not None else values.source),
+                        decision_time_ms=float(decision_time_ms), values=items,
+                        plan_fingerprint=int(plan_fingerprint) & 0xFFFFFFFF)
+        return self.write(topic, INTENT_TYPE, msg, t)
 
     def write_status(self, step: int, coverage: float, threshold: float, *,
                      steps_to_threshold: Optional[int] = None, reached: Optional[bool] = None,
                      done: bool = False,
                      alive: Iterable[int] = (), missing: Iterable[int] = (),
                      rejected: Iterable[int] = (), round_time_ms: float = 0.0,
-                     t_ns: Optional[int] = None) -> int:
+                     plan_disagreements: int = 0, t_ns: Optional[int] = None) -> int:
         """``/swarm/status`` at ``step``: coverage C(t) and tau [fractions 0..1], the first step
         that reached tau (None: not yet), the UAV ids alive / missing / rejected in the last
         round, and the round's wall time [ms]. ``reached`` defaults to C(t) >= tau."""
-        T = self.typestore.types
         t = self.stamp() if t_ns is None else int(t_ns)
-        msg = T[STATUS_TYPE](
-            header=self._header(t), step=int(step), coverage=float(coverage),
+        msg = self._new(
+            STATUS_TYPE, header=self._header(t), step=int(step), coverage=float(coverage),
             threshold=float(threshold), reached=bool(coverage >= threshold if reached is None else reached), done=bool(done),
             steps_to_threshold=-1 if steps_to_threshold is None else int(steps_to_threshold),
             alive=np.asarray(sorted(alive), dtype=np.uint32),
             missing=np.asarray(sorted(missing), dtype=np.uint32),
             rejected=np.asarray(sorted(rejected), dtype=np.uint32),
-            round_time_ms=float(round_time_ms))
+            round_time_ms=float(round_time_ms), plan_disagreements=int(plan_disagreements))
         return self.write(STATUS_TOPIC, STATUS_TYPE, msg, t)

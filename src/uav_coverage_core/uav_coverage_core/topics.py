@@ -1,0 +1,21 @@
+"""The swarm-wide topic names, in one place for the nodes, the bag writer, reader and recorder.
+
+Absolute on purpose: every UAV must hear one state and share one sequencing topic, whatever
+its namespace. Per-UAV topics are relative (``rejection`` resolves to ``/uavN/rejection``)."""
+STATE_TOPIC = "/swarm/state"
+INTENT_TOPIC = "/swarm/intents"
+# the same Intents with every candidate's value, for the recorder and the teacher: off the radio
+# of drones that do not need them (the policy node's ``publish_values``)
+INTENT_VALUES_TOPIC = "/swarm/intent_values"
+STATUS_TOPIC = "/swarm/status"
+REJECTION = "rejection"
+
+
+def uav_namespace(uav_id: int) -> str:
+    """The namespace of UAV ``uav_id``'s nodes (its relative topics live under it)."""
+    return f"/uav{uav_id}"
+
+
+def rejection_topic(uav_id: int) -> str:
+    """UAV ``uav_id``'s rejection topic, as a node outside its namespace names it."""
+    return f"{uav_namespace(uav_id)}/{REJECTION}"
