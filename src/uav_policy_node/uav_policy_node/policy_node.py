@@ -25,6 +25,7 @@ from uav_coverage_sim.intent_cdr import read_intent
 from uav_coverage_sim.params import Param, ParamError, declare_all, run_node
 
 from .backend import make_backend
+from .watchdog import STATE_TIMEOUT_S, StateWatchdog
 from .chain import Choice, IntentChain
 from .intent_msg import intent_msg
 
@@ -43,6 +44,8 @@ PARAMS = (
           "which waits for the state subscriptions, starts no round before every node hears "
           "this UAV's intents; 0: at once", 0, 1000),
     Param("start_timeout_s", 30.0, "s", "subscribe anyway after this long", 0.0, 600.0),
+    Param("state_timeout_s", STATE_TIMEOUT_S, "s", "log a warning when no /swarm/state came "
+          "for this long during the mission (the node keeps waiting); 0: never", 0.0, 3600.0),
 )
 
 # The latest state is all that matters: depth 1 drops a stale one if a newer is already in.
@@ -79,6 +82,7 @@ class PolicyNode(Node):
         self.state_sub = None
         self.gate_t = time.monotonic()
         self.gate = self.create_timer(0.05, self._on_gate)
+        self.watchdog = StateWatchdog(self, self.p["state_timeout_s"])
         self.get_logger().info(f"UAV {self.uav_id}: backend {self.p['backend']}, chain wait "
                                f"{self.p['intent_deadline_s']:g} s")
 
@@ -98,6 +102,7 @@ class PolicyNode(Node):
                                                   STATE_QOS, event_callbacks=NO_SUB_EVENTS)
 
     def _on_state(self, msg: AgentStates) -> None:
+        self.watchdog.on_state(msg)
         choice = self.chain.on_state(msg)
         if self.chain.waiting:
             self.timer.reset()

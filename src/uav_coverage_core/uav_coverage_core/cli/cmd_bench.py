@@ -11,7 +11,8 @@ from ..bench.leave_out import DEFAULT_EPOCHS
 from .cmd_run import _out_dir, _positive
 from .errors import CliError
 
-HELP = "run a benchmark suite: latency, perf, the paper's experiments or the generalisation suite"
+HELP = ("run a benchmark suite: latency, perf, the paper's experiments, the generalisation "
+        "suite or the swarm across namespaces")
 
 DESCRIPTION = """\
 Run one benchmark suite.
@@ -42,6 +43,12 @@ Run one benchmark suite.
            family and overall the steps over the lower bound, the teacher and greedy, missed
            tau and violations, into --out/REPORT.md and results.json (default --out
            reports/general). --quick: 3 missions a family.
+  swarm    the swarm across network namespaces (one per drone, a radio medium; needs
+           root): 4/8/12 drones x link (0 ms, 20+-5 ms, 20 ms + 5 % loss) x chaining x
+           discovery (simple, server): round median/p95, rounds missing a UAV, bytes each
+           drone's radio receives per round, steps to tau, equal to loopback, time to the
+           first round; swarm.md, swarm.json, swarm_rounds.png in --out (default
+           reports/swarm). --quick: 4 and 8 drones, 0 and 20+-5 ms, 40 steps.
 
 examples:
   uav-coverage bench --suite latency --json
@@ -50,11 +57,13 @@ examples:
   uav-coverage bench --suite paper --out reports/paper --model models/student.onnx
   uav-coverage bench --suite paper --out reports/paper --train-leave-out data/expert300
   uav-coverage bench --suite general --out reports/general
+  uav-coverage bench --suite swarm --quick --out reports/swarm
 """
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--suite", required=True, choices=("latency", "perf", "paper", "general"),
+    parser.add_argument("--suite", required=True, choices=("latency", "perf", "paper", "general",
+                                                           "swarm"),
                         help="which suite to run")
     parser.add_argument("--out", metavar="DIR",
                         help="output folder for REPORT.md and figures (perf, paper; created)")
@@ -145,6 +154,9 @@ def handle(args: argparse.Namespace) -> int:
         return 0
     if args.suite == "general":
         return _general(args, model)
+    if args.suite == "swarm":
+        from ..bench.swarm import handle_swarm
+        return handle_swarm(args, _out_dir(args.out or "reports/swarm"), say=_say)
     from ..bench.paper import PaperConfig, run_paper
 
     changes = {"workers": args.workers, "model": model, **leave_out}

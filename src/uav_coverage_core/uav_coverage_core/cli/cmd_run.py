@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from ..planners.registry import planner_names
+from ..hosts.cli import HOSTS_HELP, add_host_arguments, check_host_arguments
 from .errors import CliError
 
 HELP = "fly one mission and write summary.json, coverage.png and paths.png"
@@ -52,6 +53,8 @@ bridge's config/bridge.yaml, or --mavlink-param NAME=VALUE. The simulator does n
 the vehicles unless --wait-for-arrival is given: then every round lasts until each vehicle
 has reached its cell.
 """
+
+DESCRIPTION += "\n" + HOSTS_HELP
 
 LLM_POLICY = "llm"
 MAVLINK_LINGER_S = 10
@@ -140,6 +143,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                           "%g s a round, then a warning names the late ones), so the swarm "
                           "advances at the vehicles' speed; guided mode only "
                           "(default: it does not wait)" % ARRIVAL_TIMEOUT_S)
+    add_host_arguments(parser)
 
 
 def load(args: argparse.Namespace):
@@ -280,6 +284,7 @@ def handle(args: argparse.Namespace) -> int:
         if not hasattr(args, flag):
             setattr(args, flag, None)   # a Namespace made without these flags
     check_mavlink(args, scenario)
+    check_host_arguments(args, scenario)   # --hosts netns: flags, root, namespaces
     if args.ros:
         if args.policy == LLM_POLICY:
             make_llm_teacher(args)   # the same clear errors (key, model, URL) before any node

@@ -364,6 +364,8 @@ def run_ros_mission(args) -> int:
     def say(text: str) -> None:
         (bar.write if bar is not None else print)(text, file=sys.stderr)
 
+    from ..hosts.cli import hosts_mission
+    mission = hosts_mission(mission, args, say)   # --hosts netns: across namespaces
     t0 = time.monotonic()
     try:
         with signals_raise(), mission:
@@ -386,6 +388,7 @@ def run_ros_mission(args) -> int:
     data = summary_from_bag(mission.bag_dir, scenario, args.policy, wall_s=wall_s)
     data["ros"] = {"domain_id": mission.domain.id, "bag": str(mission.bag_dir),
                    "logs": str(out / "logs"), **data.get("ros", {})}
+    data["ros"].update(getattr(mission, "report", dict)())   # --hosts: namespaces, faults
     if mission.bridges:
         data["ros"]["mavlink"] = {str(u): next(a[12:] for a in argv if a.startswith(
             "connection:=")) for u, argv in mission.bridges}
