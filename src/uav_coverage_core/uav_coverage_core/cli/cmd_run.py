@@ -8,7 +8,6 @@ import sys
 from pathlib import Path
 
 from ..planners.registry import planner_names
-from ..hosts.cli import HOSTS_HELP, add_host_arguments, check_host_arguments
 from .errors import CliError
 
 HELP = "fly one mission and write summary.json, coverage.png and paths.png"
@@ -53,8 +52,6 @@ bridge's config/bridge.yaml, or --mavlink-param NAME=VALUE. The simulator does n
 the vehicles unless --wait-for-arrival is given: then every round lasts until each vehicle
 has reached its cell.
 """
-
-DESCRIPTION += "\n" + HOSTS_HELP
 
 LLM_POLICY = "llm"
 MAVLINK_LINGER_S = 10
@@ -143,12 +140,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                           "%g s a round, then a warning names the late ones), so the swarm "
                           "advances at the vehicles' speed; guided mode only "
                           "(default: it does not wait)" % ARRIVAL_TIMEOUT_S)
-    add_host_arguments(parser)
 
 
 def load(args: argparse.Namespace):
     """The scenario of ``args.scenario`` with the --seed and --max-steps overrides applied."""
     path = Path(args.scenario)
+    if path.is_dir():
+        raise CliError(f"--scenario {path} is a directory: give a scenario YAML file, e.g. "
+                       "scenarios/demo.yaml")
     if not path.is_file():
         raise CliError(f"scenario file not found: {path} (--scenario needs an existing YAML file)")
     try:
@@ -168,6 +167,8 @@ def load(args: argparse.Namespace):
 
 
 def _out_dir(text: str) -> Path:  # shared with cmd_bench
+    from .run_checks import check_out_text
+    check_out_text(text)
     out = Path(text)
     if out.exists() and not out.is_dir():
         raise CliError(f"--out {out} is a file; give a folder")
@@ -279,13 +280,18 @@ def check_mavlink(args: argparse.Namespace, scenario) -> None:
 
 
 def handle(args: argparse.Namespace) -> int:
+    from . import run_checks
+
+    run_checks.check_out_text(args.out)
     scenario = load(args)
     for flag in ("mavlink", "mavlink_param", "mavlink_linger", "wait_for_arrival"):
         if not hasattr(args, flag):
             setattr(args, flag, None)   # a Namespace made without these flags
     check_mavlink(args, scenario)
-    check_host_arguments(args, scenario)   # --hosts netns: flags, root, namespaces
+    run_checks.check_student(args.policy)   # before any folder or process
     if args.ros:
+        run_checks.check_domain_env()
+        run_checks.check_ros_limits(scenario, args.policy, bool(args.mavlink))
         if args.policy == LLM_POLICY:
             make_llm_teacher(args)   # the same clear errors (key, model, URL) before any node
         try:
@@ -307,8 +313,6 @@ def handle(args: argparse.Namespace) -> int:
         args.loaded_scenario = scenario  # validated, with --seed / --max-steps applied
         status = run_ros_mission(args)
         return status if isinstance(status, int) else 0
-    out = _out_dir(args.out)
-
     from ..planners.registry import make_planner
     from ..runner.headless import run_mission, summary, write_outputs
 
@@ -317,6 +321,7 @@ def handle(args: argparse.Namespace) -> int:
         planner = teacher if teacher is not None else make_planner(args.policy)
     except ValueError as e:
         raise CliError(str(e)) from None
+    out = _out_dir(args.out)
     recorder = _TeacherRecording(out, planner, scenario) if teacher is not None else None
     bar = None
     progress = None

@@ -4,8 +4,9 @@ never torch, so a drone needs no PyTorch).
 It keeps the onboard lane plan (``PlanTracker``: the ``plan_steps`` feature) across the
 mission, encodes a decision with ``features.encode`` (the encoder training uses), feeds the inputs
 named in ``features.onnx_io``, and maps the network's ``q`` (scaled [0, 1]) to Q in [0, 100]
-(clipped). It refuses a missing or corrupt file, or one exported for another feature version,
-with ``StudentModelError`` naming the file, and reloads the file when it is replaced while
+(clipped). It refuses a missing, empty or corrupt file (or a folder), one exported for another
+feature version, or one whose inputs or output ``q`` have other shapes (checked on the declared
+shapes and on a probe batch at load), with ``StudentModelError`` naming the file, and reloads the file when it is replaced while
 running (a changed mtime, size or inode); a replacement that fails to load is reported in
 ``last_reload_error`` and the model in use is kept until the file changes again.
 """
@@ -20,7 +21,8 @@ import onnxruntime as ort
 
 from ..features.batch import collate
 from ..features.encoder import FEATURE_VERSION, encode
-from ..features.onnx_io import INPUT_NAMES, META_FEATURE_VERSION, OUTPUT_NAMES, Q_SCALE
+from ..features.onnx_io import (DYNAMIC_AXIS_MIN, INPUT_NAMES, META_FEATURE_VERSION,
+                                ONNX_INPUTS, ONNX_OUTPUTS, OUTPUT_NAMES, Q_SCALE, IOSpec)
 from ..world.grid import Cell
 from ..world.snapshot import Snapshot
 from .base import ActionValues, Planner
@@ -45,6 +47,53 @@ def default_model_path() -> Path:
         return here
     repo = Path(__file__).resolve().parents[4] / DEFAULT_MODEL
     return repo if repo.exists() else here
+
+
+def _declared_problem(got, spec: IOSpec, kind: str) -> str:
+    """What is wrong with a declared ONNX input/output against its ``IOSpec`` ('' if nothing):
+    its rank, or a fixed axis of another size (a named/dynamic axis fits any size)."""
+    shape = tuple(got.shape) if got.shape is not None else None
+    if shape is None:
+        return ""
+    if len(shape) != len(spec.shape):
+        return f"{kind} {spec.name!r} has shape {list(shape)}, expected {list(spec.shape)}"
+    for have, want in zip(shape, spec.shape):
+        if isinstance(want, int) and isinstance(have, int) and have != want:
+            return f"{kind} {spec.name!r} has shape {list(shape)}, expected {list(spec.shape)}"
+    return ""
+
+
+def probe_inputs(n: int = 2, k: int = 3, g: int = DYNAMIC_AXIS_MIN["grid"]) -> dict:
+    """A batch of one all-zero sample (``n`` UAVs, ``k`` candidates, a ``g`` x ``g`` grid) by
+    ONNX name: what ``shape_problem`` runs the model on."""
+    sizes = {"batch": 1, "agents": n, "actions": k, "grid": g}
+    return {s.name: (np.ones if s.dtype == "bool" else np.zeros)(
+        tuple(sizes.get(d, d) for d in s.shape), dtype=np.dtype(s.dtype)) for s in ONNX_INPUTS}
+
+
+def shape_problem(session: ort.InferenceSession) -> str:
+    """'' if the session's inputs and output ``q`` have the shapes of ``features.onnx_io`` and
+    a probe batch gives ``q`` of shape (batch, actions) float32; else what is wrong."""
+    ins = {i.name: i for i in session.get_inputs()}
+    outs = {o.name: o for o in session.get_outputs()}
+    for spec in ONNX_INPUTS:
+        problem = _declared_problem(ins[spec.name], spec, "input")
+        if problem:
+            return problem
+    problem = _declared_problem(outs[OUTPUT_NAMES[0]], ONNX_OUTPUTS[0], "output")
+    if problem:
+        return problem
+    feeds = probe_inputs()
+    try:
+        q = session.run([OUTPUT_NAMES[0]], feeds)[0]
+    except Exception as e:  # onnxruntime raises several exception types
+        return f"it fails on a probe input: {str(e).strip().splitlines()[0][:200]}"
+    want = (1, feeds["actions"].shape[1])
+    if not isinstance(q, np.ndarray) or q.shape != want or q.dtype != np.float32:
+        got = f"shape {list(getattr(q, 'shape', ()))} {getattr(q, 'dtype', type(q).__name__)}"
+        return (f"output {OUTPUT_NAMES[0]!r} is {got} on a probe of 1 sample with "
+                f"{want[1]} candidates, expected shape {list(want)} float32")
+    return ""
 
 
 def _file_key(path: Path) -> tuple[int, int, int]:
@@ -90,6 +139,9 @@ class StudentPlanner(Planner):
 
     def _load(self):
         path = self.model_path
+        if path.is_dir():
+            raise StudentModelError(f"student model {path} is a directory: give the .onnx "
+                                    "file (e.g. models/student.onnx)")
         try:
             key = _file_key(path)
             data = path.read_bytes()
@@ -99,6 +151,9 @@ class StudentPlanner(Planner):
                                     ) from None
         except OSError as e:
             raise StudentModelError(f"cannot read student model {path}: {e}") from e
+        if not data:
+            raise StudentModelError(f"student model {path} is empty (0 bytes): export it again "
+                                    "with `uav-coverage export RUN --out PATH`")
         try:
             session = ort.InferenceSession(data, self._options(),
                                            providers=["CPUExecutionProvider"])
@@ -118,6 +173,10 @@ class StudentPlanner(Planner):
             raise StudentModelError(
                 f"student model {path} has inputs {names_in} and outputs {names_out}; "
                 f"expected inputs {INPUT_NAMES} and output {OUTPUT_NAMES[0]!r}")
+        problem = shape_problem(session)
+        if problem:
+            raise StudentModelError(f"student model {path} does not fit this encoder: {problem}; "
+                                    "re-export it with `uav-coverage export`")
         return session, meta, key
 
     def check_reload(self) -> bool:
