@@ -17,7 +17,7 @@ import numpy as np
 from uav_coverage_core.planners.base import decide_team
 from uav_coverage_core.planners.expert import ExpertPlanner
 from uav_coverage_core.planners.greedy import GreedyPlanner
-from uav_coverage_core.planners.plan_tracker import PlanTracker, plan_fingerprint
+from uav_coverage_core.planners.plan_tracker import PlanTracker, disagreements, plan_fingerprint
 from uav_coverage_core.scenario.generator import random_scenario
 from uav_coverage_core.scenario.table3 import TABLE3
 from uav_coverage_core.world.msg_codec import snapshot_roundtrip
@@ -84,3 +84,10 @@ def test_packed_states_rebuild_the_same_snapshot():
             np.testing.assert_array_equal(a.obstacles, b.obstacles)
             np.testing.assert_array_equal(a.covered, b.covered)
             world.apply({u: d.cell for u, d in decide_team(greedy, a).items()})
+
+
+def test_disagreements_count_the_plans_off_the_most_common():
+    assert disagreements([]) == disagreements([0, 0]) == 0
+    assert disagreements([5, 5, 5, 0]) == 0
+    assert disagreements([5, 9, 5, 5]) == 1
+    assert disagreements([5, 9]) == 1 and disagreements([5, 9, 7, 9]) == 2

@@ -53,6 +53,12 @@ def test_wait_lists_strict_local_boundary_and_rules():
     assert waves.rule_for(["onnx", "gemini"]) == "strict"
     with pytest.raises(ValueError, match="unknown wave rule"):
         waves.wait_lists(snap, "fast")
+    # on the wire: per UAV of the order its count, the lists flat; none: strict
+    lists = waves.wait_lists(snap, "local")
+    counts, flat = waves.flatten(snap.order, lists)
+    assert (counts, flat) == ([0, 1, 0], [0])
+    assert [waves.wait_list_of(snap.order, counts, flat, u) for u in snap.order] == [(), (0,), ()]
+    assert waves.wait_list_of(snap.order, [], [], 2) == (0, 1)
 
 
 def test_greedy_rule_waits_for_far_uavs_when_little_is_left():

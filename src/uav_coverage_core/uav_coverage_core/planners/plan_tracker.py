@@ -76,6 +76,19 @@ class PlanTracker:
         return h or 1
 
 
+def disagreements(fingerprints) -> int:
+    """How many of a round's plan fingerprints (one per UAV; 0: no plan) differ from the most
+    common non-zero one (ties: the smallest value). 0 when all plans agree."""
+    counts: dict[int, int] = {}
+    for f in fingerprints:
+        if int(f):
+            counts[int(f)] = counts.get(int(f), 0) + 1
+    if not counts:
+        return 0
+    mode = min(counts, key=lambda f: (-counts[f], f))
+    return sum(counts.values()) - counts[mode]
+
+
 def plan_fingerprint(planner) -> int:
     """The fingerprint of the onboard lane plan a planner decided on (its ``plan``, a
     ``PlanTracker``, as the student keeps); 0 for a planner without one."""

@@ -146,3 +146,27 @@ def decide_team_waves(planner: Planner, snap: Snapshot,
         claimed = {j: out[j].cell for j in snap.order if j in out and j in set(waits.get(uav_id, ()))}
         out[uav_id] = decide_one(planner, snap, uav_id, claimed)
     return out
+
+
+# ------------------------------------------------------------------ on the wire (AgentStates)
+def flatten(order, waits: Mapping[int, Iterable[int]]) -> tuple[list[int], list[int]]:
+    """``(wait_count, wait_for)`` of AgentStates: per UAV of ``order`` the length of its list,
+    and the lists one after another."""
+    counts, flat = [], []
+    for uid in order:
+        lst = [int(j) for j in waits.get(int(uid), ())]
+        counts.append(len(lst))
+        flat += lst
+    return counts, flat
+
+
+def wait_list_of(order, counts, flat, uav_id: int) -> tuple[int, ...]:
+    """UAV ``uav_id``'s wait list from AgentStates fields; with no ``wait_count`` (strict
+    chaining, or an older simulator) every UAV before it in ``order``."""
+    order = [int(u) for u in order]
+    k = order.index(int(uav_id))
+    counts = [int(c) for c in counts]
+    if len(counts) != len(order):
+        return tuple(order[:k])
+    start = sum(counts[:k])
+    return tuple(int(j) for j in list(flat)[start:start + counts[k]])
