@@ -21,10 +21,6 @@ from .headless import MissionResult, StepRecord, audit, decision_stats, trajecto
 REJECTION_KINDS = {1: "collision", 2: "obstacle", 3: "outside", 4: "too_far", 5: "stale"}
 
 
-def _grid(values, width: int, height: int) -> np.ndarray:
-    return np.asarray(values, dtype=np.uint8).reshape(height, width).astype(bool)
-
-
 def _agents(states) -> dict[int, object]:
     return {int(a.id): a for a in states.agents}
 
@@ -41,7 +37,6 @@ def step_records(record: MissionRecord) -> tuple[list[dict], list[StepRecord], l
     for i in range(len(steps) - 1):
         s0, s1 = steps[i], steps[i + 1]
         a0, a1 = _agents(s0.states), _agents(s1.states)
-        w, h = int(s0.states.width), int(s0.states.height)
         final: dict[int, object] = {}
         first_ms: dict[int, float] = {}
         for rec in s0.intents:        # arrival order: the last attempt wins
@@ -56,8 +51,7 @@ def step_records(record: MissionRecord) -> tuple[list[dict], list[StepRecord], l
             intents={uid: r.cell for uid, r in final.items() if uid in before},
             values={uid: r.values for uid, r in final.items() if uid in before},
             executed=executed, after=positions[i + 1],
-            obstacles_before=_grid(s0.states.obstacles, w, h),
-            obstacles_after=_grid(s1.states.obstacles, w, h),
+            obstacles_before=s0.snapshot.obstacles, obstacles_after=s1.snapshot.obstacles,
             decision_s=sum(first_ms.values()) / 1e3))
         for uid in sorted(before):
             if uid in a1 and not a1[uid].alive:
@@ -100,9 +94,9 @@ def summary_from_bag(bag_dir: str | Path, scenario: Scenario, policy: str,
     gaps = sorted(set(range(numbers[0], numbers[-1] + 1)) - set(numbers))
     positions, records, events = step_records(record)
     last = record.steps[-1].states
-    w, h = int(last.width), int(last.height)
+    h, w = record.steps[-1].snapshot.covered.shape
     result = MissionResult(scenario, policy, world=None, records=records, positions=positions,
-                           initial_obstacles=_grid(record.steps[0].states.obstacles, w, h))
+                           initial_obstacles=record.steps[0].snapshot.obstacles)
     coverage = [float(c) for c in last.coverage_history]
     status = record.final_status
     if status is not None and int(status.step) == int(last.step):
@@ -113,13 +107,16 @@ def summary_from_bag(bag_dir: str | Path, scenario: Scenario, policy: str,
         tau = np.float32(scenario.threshold)
         steps = next((t for t, c in enumerate(coverage) if c >= tau), None)
         done = False
-    obstacles, covered = _grid(last.obstacles, w, h), _grid(last.covered, w, h)
+    obstacles, covered = record.steps[-1].snapshot.obstacles, record.steps[-1].snapshot.covered
     static = np.zeros((h, w), dtype=bool)
     for x, y in scenario.static_obstacles:
         static[y, x] = True
     rounds = [float(s.status.round_time_ms) for s in record.steps[1:] if s.status is not None]
     missing = {str(s.step): [int(u) for u in s.status.missing]
                for s in record.steps if s.status is not None and len(s.status.missing)}
+    disagree = {str(s.step): int(getattr(s.status, "plan_disagreements", 0))
+                for s in record.steps
+                if s.status is not None and getattr(s.status, "plan_disagreements", 0)}
     rejected = rejection_counts(bag_dir)
     return {
         "scenario": scenario.name, "policy": policy, "seed": scenario.seed,
@@ -141,6 +138,7 @@ def summary_from_bag(bag_dir: str | Path, scenario: Scenario, policy: str,
                 "intents": record.counts.get("/swarm/intents", 0),
                 "statuses": record.counts.get("/swarm/status", 0), "state_gaps": gaps,
                 "round_time": decision_stats([r / 1e3 for r in rounds]),
-                "missing": missing, "stale_rejections": rejected["stale"]},
+                "missing": missing, "stale_rejections": rejected["stale"],
+                "plan_disagreements": disagree},
     }
 
