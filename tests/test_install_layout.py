@@ -23,6 +23,7 @@ VENV = ROOT / ".venv"
 
 PYTHON_PACKAGES = {
     "uav_coverage_core": ["uav-coverage"],
+    "uav_coverage_ros": [],
     "uav_coverage_sim": ["sim_node", "recorder_node"],
     "uav_policy_node": ["policy_node"],
     "llm_teacher_node": ["teacher_node"],
@@ -56,10 +57,15 @@ def test_ament_index_marker_and_manifest(pkg):
     assert installed.read_text() == (ROOT / "src" / pkg / "package.xml").read_text()
 
 
+NODE_PACKAGES = [pkg for pkg, exes in PYTHON_PACKAGES.items()
+                 if pkg not in ("uav_coverage_core", "uav_coverage_ros")]
+
+
 @pytest.mark.parametrize("pkg", PYTHON_PACKAGES)
 def test_python_package_share_folders_and_setup_cfg(pkg):
-    for folder in ("launch", "config"):
-        assert (INSTALL / pkg / "share" / pkg / folder).is_dir(), f"share/{pkg}/{folder}"
+    if pkg in NODE_PACKAGES or pkg == "uav_coverage_core":
+        for folder in ("launch", "config"):
+            assert (INSTALL / pkg / "share" / pkg / folder).is_dir(), f"share/{pkg}/{folder}"
     cfg = configparser.ConfigParser()
     cfg.read(ROOT / "src" / pkg / "setup.cfg")
     assert cfg.get("develop", "script_dir") == f"$base/lib/{pkg}"
@@ -77,7 +83,9 @@ def test_package_xml_format3_valid(pkg):
     assert manifest.maintainers and all("@" in m.email for m in manifest.maintainers)
     runs = {d.name for d in manifest.exec_depends}
     if pkg in ("uav_coverage_sim", "uav_policy_node", "llm_teacher_node"):
-        assert {"rclpy", "uav_coverage_msgs", "uav_coverage_core"} <= runs
+        assert {"rclpy", "uav_coverage_msgs", "uav_coverage_core", "uav_coverage_ros"} <= runs
+    if pkg in NODE_PACKAGES:
+        assert not runs & set(NODE_PACKAGES), "a node package depends on another node package"
     elif pkg == "uav_coverage_core":
         assert "rclpy" not in runs, "the core is ROS-free"
 
@@ -109,6 +117,8 @@ def test_installed_packages_dependencies_first():
         if pkg != "uav_coverage_core":
             assert order.index("uav_coverage_msgs") < order.index(pkg)
             assert order.index("uav_coverage_core") < order.index(pkg)
+    for pkg in NODE_PACKAGES:
+        assert order.index("uav_coverage_ros") < order.index(pkg)
 
 
 def test_ros_executable_errors_name_the_problem():

@@ -1,6 +1,6 @@
 """The ROS runtime's plain logic, without processes: the simulator's lockstep round
-(uav_coverage_sim.lockstep), a policy node's intent chaining (uav_policy_node.chain), the raw
-Intent reader (uav_coverage_sim.intent_cdr) against rclpy's own serialization, and the
+(uav_coverage_sim.lockstep), a policy node's intent chaining (uav_coverage_core.planners.chain),
+the raw Intent reader (uav_coverage_ros.intent_cdr) against rclpy's own serialization, and the
 mission runner's command lines."""
 from types import SimpleNamespace
 
@@ -9,11 +9,12 @@ import pytest
 from uav_coverage_core.planners.base import decide_team
 from uav_coverage_core.planners.greedy import GreedyPlanner
 from uav_coverage_core.scenario.model import Scenario, UavSpec
+from uav_coverage_core.planners.chain import IntentChain
 from uav_coverage_core.world.msg_codec import snapshot_roundtrip, states_fields
+from uav_coverage_core.world.reasons import REASON_CODES
 from uav_coverage_core.world.world import World
-from uav_coverage_sim.intent_cdr import read_intent
-from uav_coverage_sim.lockstep import REASON_CODES, Round, apply_fail, apply_join
-from uav_policy_node.chain import IntentChain
+from uav_coverage_ros.intent_cdr import read_intent
+from uav_coverage_sim.lockstep import Round, apply_fail, apply_join
 
 
 def world3():

@@ -115,9 +115,9 @@ def test_headless_gemini_costs_and_a_cached_rerun_is_free(tmp_path, capsys, monk
 
 # ------------------------------------------------------------------ the corrective re-query
 def test_a_rejection_is_asked_again_naming_the_conflict(monkeypatch):
-    from llm_teacher_node.correction import CorrectingPlanner, conflict_of
+    from uav_coverage_core.planners.chain import IntentChain
+    from uav_coverage_core.teacher.correction import CorrectingPlanner, conflict_of
     from uav_coverage_core.teacher.factory import make_teacher
-    from uav_policy_node.chain import IntentChain
 
     monkeypatch.setenv("GEMINI_API_KEY", SECRET)
     world = World(Scenario("rej", 1, 10, 8, (UavSpec(0, 1, (2, 2)), UavSpec(1, 1, (4, 2)))))

@@ -11,8 +11,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>uav_coverage_msgs</exec_depend>
   <exec_depend>uav_coverage_core</exec_depend>
-  <exec_depend>uav_coverage_sim</exec_depend>
-  <exec_depend>uav_policy_node</exec_depend>
+  <exec_depend>uav_coverage_ros</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -12,6 +12,7 @@
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>uav_coverage_msgs</exec_depend>
   <exec_depend>uav_coverage_core</exec_depend>
+  <exec_depend>uav_coverage_ros</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

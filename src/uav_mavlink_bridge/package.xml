@@ -12,7 +12,7 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>uav_coverage_msgs</exec_depend>
-  <exec_depend>uav_coverage_sim</exec_depend>
+  <exec_depend>uav_coverage_ros</exec_depend>
   <exec_depend>python3-pymavlink</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

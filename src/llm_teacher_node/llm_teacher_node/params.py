@@ -7,14 +7,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional
 
-from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.parameter import Parameter
-
 from uav_coverage_core.teacher.backends import BackendError
 from uav_coverage_core.teacher.factory import TEACHER_BACKENDS, make_teacher
 from uav_coverage_core.teacher.llm_planner import LLMPlanner
-from uav_coverage_sim.params import Param, ParamError
+from uav_coverage_ros.params import Param, ParamError, declare_id_list
 
 PARAMS = (
     Param("backend", "gemini", "-", "who teaches: gemini (Google's API; key in GEMINI_API_KEY "
@@ -55,20 +51,7 @@ UAV_IDS_DESCRIPTION = ("[-] the UAV ids this node teaches, e.g. [0, 2]; unset or
 
 def declare_uav_ids(node) -> Optional[frozenset[int]]:
     """The ``uav_ids`` parameter (an integer array); None when unset or empty: every UAV."""
-    try:
-        value = node.declare_parameter(UAV_IDS, Parameter.Type.INTEGER_ARRAY,
-                                       ParameterDescriptor(name=UAV_IDS,
-                                                           description=UAV_IDS_DESCRIPTION)
-                                       ).value
-    except InvalidParameterTypeException:
-        raise ParamError(f"parameter '{UAV_IDS}' must be a list of whole numbers, e.g. "
-                         f"{UAV_IDS}:=[0,2] (or [] for every UAV)") from None
-    if not value:
-        return None
-    bad = [v for v in value if v < 0]
-    if bad:
-        raise ParamError(f"parameter '{UAV_IDS}': ids must be >= 0, got {bad}")
-    return frozenset(int(v) for v in value)
+    return declare_id_list(node, UAV_IDS, UAV_IDS_DESCRIPTION)
 
 
 def build_teacher(p: dict) -> LLMPlanner:

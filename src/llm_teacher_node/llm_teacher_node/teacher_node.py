@@ -5,14 +5,14 @@ in the policy nodes' place in the intent chain, and the mission is recorded into
 -p backend:=gemini -p bag_dir:=DIR [-p uav_ids:=[0,2]]``
 
 On each ``/swarm/state`` every UAV it teaches (``uav_ids``; unset: every UAV in the decision
-order) gets an ``uav_policy_node.chain.IntentChain``, the policy node's own chaining: a UAV
-decides once the intents of the UAVs ahead of it are in (its own UAVs' are handed over at once;
-the others' come on ``/swarm/intents`` or their wait of ``intent_deadline_s`` passes), never
-on a claimed cell. The teacher is asked UAV by UAV (``teacher.factory.make_teacher``: prompt,
+order) gets an ``uav_coverage_core.planners.chain.IntentChain``, the policy node's own
+chaining: a UAV decides once the intents of the UAVs ahead of it are in (its own UAVs' are
+handed over at once; the others' come on ``/swarm/intents`` or their wait of
+``intent_deadline_s`` passes), never on a claimed cell. The teacher is asked UAV by UAV (``teacher.factory.make_teacher``: prompt,
 checked answer, retries, fallback to the expert) and each ``Intent`` goes out on
 ``/swarm/intents`` with the value and reason of every candidate. A ``Rejection`` on
 ``/uavN/rejection`` is answered by the corrective re-query naming the conflict
-(``LLMPlanner.rescore_with_correction``). Tokens, dollars and seconds are logged per call and
+(``teacher.correction.CorrectingPlanner``). Tokens, dollars and seconds are logged per call and
 per mission; the API key never (the backends keep it).
 
 Topic names are absolute on purpose, as in the policy node: the swarm shares one state and
@@ -28,28 +28,25 @@ from typing import Optional
 
 import rclpy
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from uav_coverage_msgs.msg import AgentStates, Intent, MissionStatus, Rejection
 
-from uav_coverage_core.bags.typestore import INTENT_TOPIC, STATE_TOPIC, STATUS_TOPIC
+from uav_coverage_core.planners.chain import Choice, IntentChain
+from uav_coverage_core.teacher.correction import CorrectingPlanner, conflict_of
 from uav_coverage_core.teacher.factory import teacher_report
 from uav_coverage_core.world.grid import index_cell
-from uav_coverage_sim.params import ParamError, declare_all, run_node
-from uav_coverage_sim.recorder_node import interface_msg_dir
-from uav_coverage_sim.sim_node import uav_namespace
-from uav_policy_node.chain import Choice, IntentChain
-from uav_policy_node.intent_msg import intent_msg
+from uav_coverage_ros import qos
+from uav_coverage_ros.intent_msg import intent_msg
+from uav_coverage_ros.names import (INTENT_TOPIC, STATE_TOPIC, STATUS_TOPIC, interface_msg_dir,
+                                    rejection_topic)
+from uav_coverage_ros.params import ParamError, declare_all
+from uav_coverage_ros.run import run_node
 
-from .correction import CorrectingPlanner, conflict_of
 from .params import PARAMS, build_teacher, declare_uav_ids
 from .recording import MissionRecording
 
 # Deciding wants the latest state only (depth 1 drops a stale one if a newer one is in);
 # the recording must keep every message, however long a teacher call blocks the executor.
-STATE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
-INTENT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-REJECT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-RECORD_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+STATE_QOS, INTENT_QOS, REJECT_QOS, RECORD_QOS = qos.STATE, qos.INTENTS, qos.REJECTIONS, qos.RECORD
 RECORDED = ((STATE_TOPIC, AgentStates), (INTENT_TOPIC, Intent), (STATUS_TOPIC, MissionStatus))
 
 
@@ -80,9 +77,9 @@ class TeacherNode(Node):
                 self.create_subscription(kind, topic, lambda data, t=topic: self._record(t, data),
                                          RECORD_QOS, raw=True)
             self.create_timer(self.p["flush_s"], self.recording.tick)
-        self.intent_pub = self.create_publisher(Intent, "/swarm/intents", INTENT_QOS)
-        self.create_subscription(AgentStates, "/swarm/state", self._on_state, STATE_QOS)
-        self.create_subscription(Intent, "/swarm/intents", self._on_intent, INTENT_QOS)
+        self.intent_pub = self.create_publisher(Intent, INTENT_TOPIC, INTENT_QOS)
+        self.create_subscription(AgentStates, STATE_TOPIC, self._on_state, STATE_QOS)
+        self.create_subscription(Intent, INTENT_TOPIC, self._on_intent, INTENT_QOS)
         if self.owned is not None:
             for uid in sorted(self.owned):
                 self._chain(uid)
@@ -101,7 +98,7 @@ class TeacherNode(Node):
             self.planners[uid] = CorrectingPlanner(self.teacher)
             self.chains[uid] = IntentChain(uid, self.planners[uid], self.p["intent_deadline_s"])
             self.reject_subs[uid] = self.create_subscription(
-                Rejection, f"{uav_namespace(uid)}/rejection",
+                Rejection, rejection_topic(uid),
                 lambda msg, u=uid: self._on_rejection(u, msg), REJECT_QOS)
         return self.chains[uid]
 

@@ -12,10 +12,8 @@ from dataclasses import dataclass
 from typing import Optional
 
 from uav_coverage_core.world.grid import Cell
+from uav_coverage_core.world.reasons import REASON_CODES  # noqa: F401 (Conflict.kind's table)
 from uav_coverage_core.world.world import World
-
-# Rejection.msg reason codes (kept equal to the message's constants; tests hold them together)
-REASON_CODES = {"collision": 1, "obstacle": 2, "outside": 3, "too_far": 4, "stale": 5}
 
 
 @dataclass(frozen=True)

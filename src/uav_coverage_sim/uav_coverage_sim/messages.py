@@ -22,9 +22,10 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from uav_coverage_core.world.grid import cell_index
 from uav_coverage_core.world.msg_codec import states_fields
+from uav_coverage_core.world.reasons import REASON_CODES
 from uav_coverage_core.world.world import World
 
-from .lockstep import REASON_CODES, Conflict
+from .lockstep import Conflict
 
 FRAME = "map"
 OCCUPIED, FREE, UNKNOWN = 100, 0, -1   # OccupancyGrid cell values [0..100 probability, -1 unknown]

@@ -18,8 +18,10 @@ from uav_coverage_core.bags.typestore import mission_typestore
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from .events import NO_SUB_EVENTS
-from .params import Param, ParamError, declare_all, run_node
+from uav_coverage_ros.events import NO_SUB_EVENTS
+from uav_coverage_ros.names import interface_msg_dir
+from uav_coverage_ros.params import Param, ParamError, declare_all
+from uav_coverage_ros.run import run_node
 
 # Mission topics recorded from the start: name -> (type, latched by its publisher)
 MISSION_TOPICS = {
@@ -43,19 +45,6 @@ PARAMS = (
 )
 
 DEPTH = 200   # [messages] a round bursts many intents; the recorder must never drop one
-
-
-
-def interface_msg_dir() -> Path:
-    """``share/uav_coverage_msgs/msg`` of the installed interface package (ament index): the
-    definitions stored in the bag are those the nodes were built with."""
-    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
-
-    try:
-        return Path(get_package_share_directory("uav_coverage_msgs")) / "msg"
-    except PackageNotFoundError:
-        raise ParamError("uav_coverage_msgs is not in the ament index (AMENT_PREFIX_PATH): "
-                         "build and source the workspace") from None
 
 
 def message_class(msgtype: str):

@@ -29,19 +29,22 @@ from pathlib import Path
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from nav_msgs.msg import OccupancyGrid
 from uav_coverage_msgs.msg import AgentStates, Intent, MissionStatus, Rejection
 from visualization_msgs.msg import MarkerArray
 
 from uav_coverage_core.world.world import World
+from uav_coverage_ros import qos
+from uav_coverage_ros.events import NO_PUB_EVENTS, NO_SUB_EVENTS
+from uav_coverage_ros.intent_cdr import read_intent
+from uav_coverage_ros.names import (INTENT_TOPIC, STATE_TOPIC, STATUS_TOPIC, rejection_topic,
+                                    uav_namespace)
+from uav_coverage_ros.params import Param, ParamError, declare_all
+from uav_coverage_ros.run import cleanup, error_logger
 
 from . import messages
 from .arrival import Arrivals, subscribe_flags
-from .events import NO_PUB_EVENTS, NO_SUB_EVENTS
-from .intent_cdr import read_intent
 from .lockstep import Round, apply_fail, apply_join, stale_conflict
-from .params import Param, ParamError, declare_all
 from .sim_services import RequestQueue, SimServices
 
 PARAMS = (
@@ -76,13 +79,8 @@ PARAMS = (
           "not there this long after the state went out", 0.1, 3600.0),
 )
 
-RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-# Maps are latched (REP-2003): RELIABLE + TRANSIENT_LOCAL, depth 1, so a late joiner gets the
-# latest grid at once.
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# Every UAV publishes on one sequencing topic; a round bursts N intents (and retries).
-INTENTS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+# QoS (uav_coverage_ros.qos): maps latched (REP-2003) so a late joiner gets the latest grid.
+RELIABLE, LATCHED, INTENTS = qos.RELIABLE, qos.LATCHED, qos.INTENTS
 STATUS_FILE_PERIOD_S = 0.1   # [s] the status file is rewritten at most this often (and at the end)
 
 
@@ -107,11 +105,6 @@ def load_world(p: dict) -> World:
     return World(dataclasses.replace(scenario, **changes) if changes else scenario)
 
 
-def uav_namespace(uav_id: int) -> str:
-    """The namespace of UAV ``uav_id``'s policy node (its relative topics live under it)."""
-    return f"/uav{uav_id}"
-
-
 class SimNode(Node):
     def __init__(self, requests: RequestQueue):
         super().__init__("sim_node")
@@ -120,8 +113,8 @@ class SimNode(Node):
         self.requests = requests
         self.finished = False          # main() stops spinning once set (after linger_s)
         pub = self._publisher
-        self.state_pub = pub(AgentStates, "/swarm/state", RELIABLE)
-        self.status_pub = pub(MissionStatus, "/swarm/status", RELIABLE)
+        self.state_pub = pub(AgentStates, STATE_TOPIC, RELIABLE)
+        self.status_pub = pub(MissionStatus, STATUS_TOPIC, RELIABLE)
         self.occ_pub = pub(OccupancyGrid, "/occupancy", LATCHED)
         self.cov_pub = pub(OccupancyGrid, "/coverage", LATCHED)
         self.marker_pub = (pub(MarkerArray, "/swarm/markers", RELIABLE)
@@ -135,7 +128,7 @@ class SimNode(Node):
             self._rejection_pub(uid)
             self._watch_arrival(uid)
         # raw: only step, id, cell and attempt are read (intent_cdr), not every candidate's value
-        self.intent_sub = self.create_subscription(Intent, "/swarm/intents", self._on_intent,
+        self.intent_sub = self.create_subscription(Intent, INTENT_TOPIC, self._on_intent,
                                                    INTENTS, raw=True,
                                                    event_callbacks=NO_SUB_EVENTS)
         self.round: Round | None = None
@@ -163,8 +156,7 @@ class SimNode(Node):
 
     def _rejection_pub(self, uid: int):
         if uid not in self.reject_pubs:
-            self.reject_pubs[uid] = self._publisher(Rejection, f"{uav_namespace(uid)}/rejection",
-                                                    RELIABLE)
+            self.reject_pubs[uid] = self._publisher(Rejection, rejection_topic(uid), RELIABLE)
         return self.reject_pubs[uid]
 
     def _watch_arrival(self, uid: int) -> None:
@@ -373,7 +365,6 @@ def _spin_quietly(executor) -> None:
 
 def main(args=None):
     rclpy.init(args=args)
-    log = rclpy.logging.get_logger("sim_node")
     requests = RequestQueue()
     node = services = None
     executor = SingleThreadedExecutor()
@@ -391,19 +382,17 @@ def main(args=None):
         while rclpy.ok() and not node.finished:
             executor.spin_once(timeout_sec=0.5)
     except ParamError as e:
-        log.error(str(e))
+        error_logger("sim_node").error(str(e))
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        requests.close("the simulator is shutting down")
-        svc_executor.shutdown(timeout_sec=1.0)
-        if svc_thread is not None:
-            svc_thread.join(timeout=2.0)
-        for n in (services, node):
-            if n is not None:
-                n.destroy_node()
-        rclpy.try_shutdown()
+        # a second SIGINT (launch sends one) must not break the cleanup: run.cleanup holds it
+        cleanup(lambda: requests.close("the simulator is shutting down"),
+                lambda: svc_executor.shutdown(timeout_sec=1.0),
+                lambda: svc_thread is not None and svc_thread.join(timeout=2.0),
+                *[n.destroy_node for n in (services, node) if n is not None],
+                rclpy.try_shutdown)
     if code:
         sys.exit(code)
 

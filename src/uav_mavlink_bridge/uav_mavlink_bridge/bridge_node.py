@@ -37,7 +37,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profi
 from std_msgs.msg import Bool, Int32
 from uav_coverage_msgs.msg import AgentStates
 from uav_coverage_msgs.srv import FailUav
-from uav_coverage_sim.params import Param, ParamError, declare_all, run_node
+from uav_coverage_ros.params import Param, ParamError, declare_all
+from uav_coverage_ros.run import run_node
 
 from .commands import AUTOPILOTS
 from .config import MODES, BridgeConfig, ConfigError

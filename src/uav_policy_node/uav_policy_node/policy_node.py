@@ -5,9 +5,9 @@ it resolves to ``/uav3/rejection``. The swarm-wide bus is absolute on purpose: e
 hear the same ``/swarm/state`` and share one sequencing topic ``/swarm/intents``, whatever its
 namespace. On a state for step t it decides at once if it is first in the decision order, else
 once the intents of the UAVs ahead of it for t are in or ``intent_deadline_s`` has passed
-since the state arrived (``chain.IntentChain``), and publishes its ``Intent`` with the values
-of every candidate. On a ``Rejection`` of its current attempt it decides again without the
-blocked cells.
+since the state arrived (``uav_coverage_core.planners.chain.IntentChain``), and publishes its
+``Intent`` with the values of every candidate. On a ``Rejection`` of its current attempt it
+decides again without the blocked cells.
 """
 from __future__ import annotations
 
@@ -15,19 +15,21 @@ import statistics
 import time
 
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from uav_coverage_msgs.msg import AgentStates, Intent, Rejection
 
+from uav_coverage_core.planners.chain import Choice, IntentChain
 from uav_coverage_core.planners.registry import planner_names
 from uav_coverage_core.world.grid import index_cell
-from uav_coverage_sim.events import NO_PUB_EVENTS, NO_SUB_EVENTS
-from uav_coverage_sim.intent_cdr import read_intent
-from uav_coverage_sim.params import Param, ParamError, declare_all, run_node
+from uav_coverage_ros import qos
+from uav_coverage_ros.events import NO_PUB_EVENTS, NO_SUB_EVENTS
+from uav_coverage_ros.intent_cdr import read_intent
+from uav_coverage_ros.intent_msg import intent_msg
+from uav_coverage_ros.names import INTENT_TOPIC, REJECTION, STATE_TOPIC
+from uav_coverage_ros.params import Param, ParamError, declare_all
+from uav_coverage_ros.run import run_node
 
 from .backend import make_backend
 from .watchdog import STATE_TIMEOUT_S, StateWatchdog
-from .chain import Choice, IntentChain
-from .intent_msg import intent_msg
 
 PARAMS = (
     Param("uav_id", -1, "-", "the id of the UAV this node flies (required)", -1, 2**31 - 1),
@@ -48,10 +50,8 @@ PARAMS = (
           "for this long during the mission (the node keeps waiting); 0: never", 0.0, 3600.0),
 )
 
-# The latest state is all that matters: depth 1 drops a stale one if a newer is already in.
-STATE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
-INTENT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-REJECT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+# uav_coverage_ros.qos: the latest state only (depth 1), every intent, every rejection.
+STATE_QOS, INTENT_QOS, REJECT_QOS = qos.STATE, qos.INTENTS, qos.REJECTIONS
 STALE = Rejection.STALE
 LOG_EVERY = 50   # decisions between two info lines with the median decision time
 
@@ -70,12 +70,12 @@ class PolicyNode(Node):
         self.uav_id = self.p["uav_id"]
         self.chain = IntentChain(self.uav_id, planner, self.p["intent_deadline_s"])
         self.times_ms: list[float] = []
-        self.intent_pub = self.create_publisher(Intent, "/swarm/intents", INTENT_QOS,
+        self.intent_pub = self.create_publisher(Intent, INTENT_TOPIC, INTENT_QOS,
                                                 event_callbacks=NO_PUB_EVENTS)
         # raw: only step, id, cell and attempt are read (intent_cdr), not every candidate's value
-        self.create_subscription(Intent, "/swarm/intents", self._on_intent, INTENT_QOS, raw=True,
+        self.create_subscription(Intent, INTENT_TOPIC, self._on_intent, INTENT_QOS, raw=True,
                                  event_callbacks=NO_SUB_EVENTS)
-        self.create_subscription(Rejection, "rejection", self._on_rejection, REJECT_QOS,
+        self.create_subscription(Rejection, REJECTION, self._on_rejection, REJECT_QOS,
                                  event_callbacks=NO_SUB_EVENTS)
         self.timer = self.create_timer(self.p["intent_deadline_s"], self._on_deadline)
         self.timer.cancel()
@@ -98,7 +98,7 @@ class PolicyNode(Node):
                                       f"{self.p['start_timeout_s']:g} s; joining anyway")
         self.gate.cancel()
         self.destroy_timer(self.gate)
-        self.state_sub = self.create_subscription(AgentStates, "/swarm/state", self._on_state,
+        self.state_sub = self.create_subscription(AgentStates, STATE_TOPIC, self._on_state,
                                                   STATE_QOS, event_callbacks=NO_SUB_EVENTS)
 
     def _on_state(self, msg: AgentStates) -> None:

@@ -18,9 +18,8 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 MSG_PACKAGE = "uav_coverage_msgs"
 
 # the mission topics and their types (one place for the writer, the reader and the recorder)
-STATE_TOPIC = "/swarm/state"
-INTENT_TOPIC = "/swarm/intents"
-STATUS_TOPIC = "/swarm/status"
+from ..topics import INTENT_TOPIC, STATE_TOPIC, STATUS_TOPIC  # noqa: E402 (re-exported)
+
 STATES_TYPE = f"{MSG_PACKAGE}/msg/AgentStates"
 INTENT_TYPE = f"{MSG_PACKAGE}/msg/Intent"
 STATUS_TYPE = f"{MSG_PACKAGE}/msg/MissionStatus"

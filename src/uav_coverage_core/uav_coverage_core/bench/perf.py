@@ -36,7 +36,7 @@ def _ros_round_module():
         have = set(installed_packages(root))
     except Exception as e:  # WorkspaceError, or an unreadable install tree
         return None, f"the colcon workspace is not built ({e}); run `make setup`"
-    need = {"uav_coverage_msgs", "uav_coverage_sim", "uav_policy_node"}
+    need = {"uav_coverage_msgs", "uav_coverage_ros", "uav_coverage_sim", "uav_policy_node"}
     if not need <= have:
         return None, (f"the workspace lacks {', '.join(sorted(need - have))} in install/; "
                       "run `make setup`")

@@ -3,11 +3,12 @@ write summary.json, coverage.png and paths.png."""
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from pathlib import Path
 
 from ..planners.registry import planner_names
+from ..runner.mission import (ARRIVAL_TIMEOUT_S, MissionInputError,  # noqa: F401 (re-exported)
+                              load_mission_scenario, report_line, teacher_line)
 from .errors import CliError
 
 HELP = "fly one mission and write summary.json, coverage.png and paths.png"
@@ -55,7 +56,6 @@ has reached its cell.
 
 LLM_POLICY = "llm"
 MAVLINK_LINGER_S = 10
-ARRIVAL_TIMEOUT_S = 30.0   # [s] --wait-for-arrival: the simulator's arrival_timeout_s
 
 
 def _at_least(minimum: int):
@@ -143,27 +143,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def load(args: argparse.Namespace):
-    """The scenario of ``args.scenario`` with the --seed and --max-steps overrides applied."""
-    path = Path(args.scenario)
-    if path.is_dir():
-        raise CliError(f"--scenario {path} is a directory: give a scenario YAML file, e.g. "
-                       "scenarios/demo.yaml")
-    if not path.is_file():
-        raise CliError(f"scenario file not found: {path} (--scenario needs an existing YAML file)")
+    """The scenario of ``args.scenario`` with the --seed and --max-steps overrides applied
+    (``runner.mission.load_mission_scenario``); CliError naming the file or the field."""
     try:
-        from ..scenario.loader import load_scenario
-    except ImportError as e:
-        raise CliError(f"the scenario loader is unavailable: {e}") from None
-    try:
-        scenario = load_scenario(path)
-    except ValueError as e:  # ScenarioError names the field and the reason
+        return load_mission_scenario(args.scenario, args.seed, args.max_steps)
+    except MissionInputError as e:
         raise CliError(str(e)) from None
-    changes = {}
-    if args.seed is not None:
-        changes["seed"] = args.seed
-    if args.max_steps is not None:
-        changes["max_steps"] = args.max_steps
-    return dataclasses.replace(scenario, **changes) if changes else scenario
 
 
 def _out_dir(text: str) -> Path:  # shared with cmd_bench
@@ -353,27 +338,3 @@ def handle(args: argparse.Namespace) -> int:
         print(teacher_line(data["teacher"]))
     print("outputs: " + ", ".join(str(p) for p in paths.values()))
     return 0
-
-
-def teacher_line(t: dict) -> str:
-    """One line of a mission's teacher sums (``teacher.factory.teacher_report``)."""
-    b = t.get("backend") or {}
-    return (f"teacher {b.get('backend')} ({b.get('model')}): {t.get('calls', 0)} calls "
-            f"({t.get('cache_hits', 0)} cached), {t.get('input_tokens', 0)} input + "
-            f"{t.get('output_tokens', 0)} output tokens, ${t.get('dollars', 0.0):.4f}, "
-            f"{t.get('seconds', 0.0):.1f} s; {t.get('fallbacks', 0)} fallbacks, "
-            f"{t.get('corrections', 0)} corrections")
-
-
-def report_line(data: dict) -> str:
-    """One line: who flew what, steps to tau against the lower bound, violations."""
-    bad = sum(data["violations"].values())
-    head = f"{data['policy']} on {data['scenario']} (seed {data['seed']}, {data['uavs']} UAVs): "
-    if data["reached"]:
-        head += (f"reached tau={data['threshold']:g} in {data['steps']} steps "
-                 f"(lower bound {data['lower_bound']})")
-    else:
-        head += (f"did not reach tau={data['threshold']:g} in {data['steps_run']} steps "
-                 f"(final coverage {data['final_coverage']:.3f}, "
-                 f"lower bound {data['lower_bound']})")
-    return head + f", {bad} violations"

@@ -46,7 +46,7 @@ from .ros_processes import (DOMAIN_IDS, LOCK_DIR, Domain, NodeProcess,  # noqa: 
                             RosMissionError, node_command, pick_domain, ros_value, signals_raise,
                             stop_processes)
 
-SUPPORTS_TEACHER = True        # cmd_run: --ros --policy llm runs the teacher node
+SUPPORTS_TEACHER = True        # --ros --policy llm runs the teacher node
 TEACHER_POLICY = "llm"
 EXPERT_DEADLINE_S = 1.0        # [s] the simulator's round deadline, built-in expert teacher
 NETWORK_DECISION_S = 60.0      # [s] per UAV and round, gemini / openai teachers
@@ -323,7 +323,7 @@ def mission_of(args, flown: Path, out: Path, ids: tuple[int, ...]) -> RosMission
         extra.update(mavlink=args.mavlink, mavlink_params=getattr(args, "mavlink_params", {}),
                      bridge_linger_s=float(getattr(args, "mavlink_linger", None) or 0.0))
         if getattr(args, "wait_for_arrival", None):
-            from ..cli.cmd_run import ARRIVAL_TIMEOUT_S
+            from .mission import ARRIVAL_TIMEOUT_S
             extra["sim_params"] = {"wait_for_arrival": True,
                                    "arrival_timeout_s": ARRIVAL_TIMEOUT_S}
     return RosMission(flown, out, policy=args.policy, uav_ids=ids, **extra)
@@ -334,7 +334,7 @@ def run_ros_mission(args) -> int:
     max_steps, quiet; llm_backend, llm_model, llm_base_url, llm_cache for --policy llm;
     mavlink, mavlink_params, mavlink_linger, wait_for_arrival). Returns the exit status: 0
     when the mission ran (whether or not it reached tau), 1 when it could not run."""
-    from ..cli.cmd_run import load, report_line, teacher_line
+    from .mission import load, report_line, teacher_line
     from ..scenario.loader import save_scenario
     from ..workspace import WorkspaceError
     from .headless import write_outputs

@@ -15,10 +15,9 @@ import numpy as np
 
 from ..bags.reader import MissionRecord, read_mission
 from ..scenario.model import Scenario
+from ..world.reasons import REASON_CODES, reason_kind
 from ..world.world import World
 from .headless import MissionResult, StepRecord, audit, decision_stats, trajectories
-
-REJECTION_KINDS = {1: "collision", 2: "obstacle", 3: "outside", 4: "too_far", 5: "stale"}
 
 
 def _agents(states) -> dict[int, object]:
@@ -69,12 +68,12 @@ def rejection_counts(bag_dir: Path) -> dict[str, int]:
 
     from ..bags.typestore import mission_typestore
 
-    counts = {k: 0 for k in REJECTION_KINDS.values()}
+    counts = {k: 0 for k in REASON_CODES}
     with AnyReader([Path(bag_dir)], default_typestore=mission_typestore()) as reader:
         conns = [c for c in reader.connections if c.topic.endswith("/rejection")]
         for conn, _, raw in reader.messages(connections=conns):
             msg = reader.deserialize(raw, conn.msgtype)
-            counts[REJECTION_KINDS.get(int(msg.reason), "stale")] += 1
+            counts[reason_kind(msg.reason)] += 1
     return counts
 
 

@@ -16,8 +16,8 @@ tokens, dollars, seconds, fallback flag); ``planner.meter`` sums tokens, dollars
 per call and per mission. Traces never hold the API key (backend errors are scrubbed).
 
 After a joint move, ``rescore_with_correction`` re-asks a colliding UAV with a corrective
-section naming the conflicting move (the paper); ``correction_resolver`` wires that into
-``World.apply``.
+section naming the conflicting move (the paper; the section, ``correction_resolver`` for
+``World.apply`` and the teacher node's ``CorrectingPlanner`` live in ``teacher.correction``).
 """
 from __future__ import annotations
 
@@ -26,11 +26,12 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Optional, Union
 
-from ..planners.base import ActionValues, Planner, blocked_cells, choose
+from ..planners.base import ActionValues, Planner
 from ..world.grid import Cell
 from ..world.snapshot import Snapshot
 from .backends.base import BackendError, LLMBackend
 from .cache import CachedBackend, ResponseCache
+from .correction import correction_resolver, correction_text  # noqa: F401 (re-exported)
 from .costs import CostMeter, PriceTable
 from .parse import MAX_REASON_CHARS, AnswerError, parse_answer
 from .prompt import build_prompt
@@ -73,31 +74,6 @@ class TeacherTrace:
 
     def to_dict(self) -> dict:
         return asdict(self)
-
-
-def correction_text(conflict: Any, claimed: Mapping[int, Cell] = {}) -> str:
-    """The corrective section for a move that broke a rule. ``conflict``: a
-    ``world.Violation`` (``kind``, ``target``, ``other``), a mapping with those keys, or a
-    ready text."""
-    if isinstance(conflict, str):
-        return conflict
-    get = conflict.get if isinstance(conflict, Mapping) else lambda k, d=None: getattr(conflict, k, d)
-    target = get("target")
-    kind = get("kind", "collision")
-    other = get("other")
-    if target is None:
-        raise ValueError("a conflict needs a target cell (the move that broke a rule)")
-    cell = f"[{int(target[0])},{int(target[1])}]"
-    if kind == "collision":
-        who = f"UAV {other}" if other is not None else "another UAV"
-        where = ("has also chosen" if other in claimed else "is on or has chosen")
-        what = f"Your move to {cell} collides with {who}, which {where} {cell} this step."
-    elif kind == "obstacle":
-        what = f"Your move to {cell} enters an obstacle cell."
-    else:
-        what = f"Your move to {cell} is not allowed ({kind})."
-    return (f"{what} Two UAVs may never share a cell and no UAV may enter an obstacle. "
-            f"Score {cell} 0 and score the other reachable cells again.")
 
 
 class LLMPlanner(Planner):
@@ -229,23 +205,3 @@ class LLMPlanner(Planner):
         trace.output_tokens = sum(a.output_tokens for a in trace.attempts)
         trace.dollars = sum(a.dollars for a in trace.attempts)
         trace.seconds = time.monotonic() - t0
-
-
-def correction_resolver(planner: LLMPlanner):
-    """A ``World.apply`` resolver: each UAV in a collision (the later one in the order) is
-    asked again with ``rescore_with_correction`` and picks its best cell that no other UAV
-    is taking. Other violations are left to the world (the UAV stays)."""
-
-    def resolve(world, violations, moves):
-        snap = world.snapshot()
-        out: dict[int, Cell] = {}
-        for v in violations:
-            if v.kind != "collision" or v.uav_id not in snap.by_id:
-                continue
-            claimed = {i: c for i, c in {**moves, **out}.items() if i != v.uav_id}
-            values = planner.rescore_with_correction(snap, v.uav_id, claimed, v)
-            blocked = blocked_cells(snap, v.uav_id, claimed) | {tuple(v.target)}
-            out[v.uav_id] = choose(values, blocked, snap.agent(v.uav_id).cell)
-        return out
-
-    return resolve

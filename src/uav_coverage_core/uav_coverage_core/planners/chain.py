@@ -4,8 +4,9 @@ At step t the UAVs decide in the state's ``decision_order``. The first decides a
 k-th decides once it holds the intents of the k-1 before it for step t, or once
 ``deadline_s`` has passed since the state arrived, with what it has. The cells claimed by the
 intents it holds are never picked (``planners.base.decide_one``). After a rejection it decides
-again with the rejection's blocked cells excluded. The node feeds this class messages and a
-clock and publishes what it returns.
+again with the rejection's blocked cells excluded. The policy node (one chain) and the teacher
+node (one per UAV it teaches) feed this class messages and a clock and publish what it
+returns.
 """
 from __future__ import annotations
 
@@ -13,10 +14,10 @@ import time
 from dataclasses import dataclass
 from typing import Optional
 
-from uav_coverage_core.planners.base import Decision, Planner, decide_one
-from uav_coverage_core.world.grid import Cell
-from uav_coverage_core.world.msg_codec import snapshot_from_states
-from uav_coverage_core.world.snapshot import Snapshot
+from ..world.grid import Cell
+from ..world.msg_codec import snapshot_from_states
+from ..world.snapshot import Snapshot
+from .base import Decision, Planner, decide_one
 
 KEEP_STEPS = 3   # intents are kept for this many steps back (they may arrive before the state)
 

@@ -1,5 +1,5 @@
 """The ``uav_coverage_msgs/Intent`` of one decision in the chain, as the policy node and the
-teacher node publish it on ``/swarm/intents``."""
+teacher node publish it on ``/swarm/intents`` (``planners.chain.Choice`` -> message)."""
 from __future__ import annotations
 
 import math
@@ -7,7 +7,7 @@ import math
 from builtin_interfaces.msg import Time
 from uav_coverage_msgs.msg import ActionValue, Intent
 
-from .chain import Choice
+from uav_coverage_core.planners.chain import Choice
 
 
 def intent_msg(choice: Choice, uav_id: int, stamp: Time) -> Intent:

@@ -79,32 +79,21 @@ def declare_all(node, params: Sequence[Param]) -> dict[str, Any]:
     return values
 
 
-def run_node(factory, name: str, args=None) -> None:
-    """The ``main()`` of a node that spins on its own (Jazzy style): init, build the node with
-    ``factory()``, spin; a ``ParamError`` is logged and exits 2; Ctrl-C and an external
-    shutdown end quietly; the node's ``close()`` (if it has one) runs before it is destroyed."""
-    import sys
+def declare_id_list(node, name: str, description: str) -> Optional[frozenset[int]]:
+    """Declare ``name``, an integer-array parameter of UAV ids (no default: unset is allowed);
+    return the ids, or None when unset or empty (meaning every UAV). ParamError names it."""
+    from rclpy.parameter import Parameter
 
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-
-    rclpy.init(args=args)
-    node = None
-    code = 0
     try:
-        node = factory()
-        rclpy.spin(node)
-    except ParamError as e:
-        rclpy.logging.get_logger(name).error(str(e))
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            close = getattr(node, "close", None)
-            if close is not None:
-                close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if code:
-        sys.exit(code)
+        value = node.declare_parameter(name, Parameter.Type.INTEGER_ARRAY,
+                                       ParameterDescriptor(name=name, description=description)
+                                       ).value
+    except InvalidParameterTypeException:
+        raise ParamError(f"parameter '{name}' must be a list of whole numbers, e.g. "
+                         f"{name}:=[0,2] (or [] for every UAV)") from None
+    if not value:
+        return None
+    bad = [v for v in value if v < 0]
+    if bad:
+        raise ParamError(f"parameter '{name}': ids must be >= 0, got {bad}")
+    return frozenset(int(v) for v in value)

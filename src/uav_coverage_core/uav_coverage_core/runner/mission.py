@@ -1,0 +1,74 @@
+"""What every way of flying a mission shares (headless, ``--ros``, the CLI, benchmarks): the
+scenario with its overrides, the simulator's arrival timeout, and the one-line reports.
+
+The runners import this, never the CLI; ``cli.cmd_run`` imports it too and turns
+``MissionInputError`` into its one-line ``CliError`` (exit 2).
+"""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Optional
+
+ARRIVAL_TIMEOUT_S = 30.0   # [s] --wait-for-arrival: the simulator's arrival_timeout_s
+
+
+class MissionInputError(ValueError):
+    """A scenario the mission cannot be flown with; the message says what to fix."""
+
+
+def load_mission_scenario(path, seed: Optional[int] = None, max_steps: Optional[int] = None):
+    """The scenario of file ``path`` with the ``seed`` / ``max_steps`` overrides applied (None:
+    the file's); MissionInputError naming the file or the field."""
+    path = Path(path)
+    if path.is_dir():
+        raise MissionInputError(f"--scenario {path} is a directory: give a scenario YAML file, "
+                                "e.g. scenarios/demo.yaml")
+    if not path.is_file():
+        raise MissionInputError(f"scenario file not found: {path} (--scenario needs an "
+                                "existing YAML file)")
+    try:
+        from ..scenario.loader import load_scenario
+    except ImportError as e:
+        raise MissionInputError(f"the scenario loader is unavailable: {e}") from None
+    try:
+        scenario = load_scenario(path)
+    except ValueError as e:  # ScenarioError names the field and the reason
+        raise MissionInputError(str(e)) from None
+    changes = {}
+    if seed is not None:
+        changes["seed"] = seed
+    if max_steps is not None:
+        changes["max_steps"] = max_steps
+    return dataclasses.replace(scenario, **changes) if changes else scenario
+
+
+def load(args):
+    """``load_mission_scenario`` of parsed ``run`` arguments (``scenario``, ``seed``,
+    ``max_steps``)."""
+    return load_mission_scenario(args.scenario, getattr(args, "seed", None),
+                                 getattr(args, "max_steps", None))
+
+
+def teacher_line(t: dict) -> str:
+    """One line of a mission's teacher sums (``teacher.factory.teacher_report``)."""
+    b = t.get("backend") or {}
+    return (f"teacher {b.get('backend')} ({b.get('model')}): {t.get('calls', 0)} calls "
+            f"({t.get('cache_hits', 0)} cached), {t.get('input_tokens', 0)} input + "
+            f"{t.get('output_tokens', 0)} output tokens, ${t.get('dollars', 0.0):.4f}, "
+            f"{t.get('seconds', 0.0):.1f} s; {t.get('fallbacks', 0)} fallbacks, "
+            f"{t.get('corrections', 0)} corrections")
+
+
+def report_line(data: dict) -> str:
+    """One line: who flew what, steps to tau against the lower bound, violations."""
+    bad = sum(data["violations"].values())
+    head = f"{data['policy']} on {data['scenario']} (seed {data['seed']}, {data['uavs']} UAVs): "
+    if data["reached"]:
+        head += (f"reached tau={data['threshold']:g} in {data['steps']} steps "
+                 f"(lower bound {data['lower_bound']})")
+    else:
+        head += (f"did not reach tau={data['threshold']:g} in {data['steps_run']} steps "
+                 f"(final coverage {data['final_coverage']:.3f}, "
+                 f"lower bound {data['lower_bound']})")
+    return head + f", {bad} violations"

@@ -1,0 +1,22 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>uav_coverage_ros</name>
+  <version>0.1.0</version>
+  <description>The ROS-side code every UAV coverage node shares: declared parameters, the nodes' main(), QoS profiles, message codecs and names. Node packages depend on it and on the core, never on one another.</description>
+  <maintainer email="maintainers@uav-coverage.dev">UAV coverage maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>uav_coverage_msgs</exec_depend>
+  <exec_depend>uav_coverage_core</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

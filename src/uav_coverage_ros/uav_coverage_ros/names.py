@@ -1,0 +1,22 @@
+"""Names every node agrees on: the swarm-wide topics and each UAV's namespace (defined once in
+the core, ``uav_coverage_core.topics``), and the installed interface definitions."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from uav_coverage_core.topics import (INTENT_TOPIC, REJECTION, STATE_TOPIC,  # noqa: F401
+                                      STATUS_TOPIC, rejection_topic, uav_namespace)
+
+from .params import ParamError
+
+
+def interface_msg_dir() -> Path:
+    """``share/uav_coverage_msgs/msg`` of the installed interface package (ament index): the
+    definitions stored in a bag are those the nodes were built with."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+    try:
+        return Path(get_package_share_directory("uav_coverage_msgs")) / "msg"
+    except PackageNotFoundError:
+        raise ParamError("uav_coverage_msgs is not in the ament index (AMENT_PREFIX_PATH): "
+                         "build and source the workspace") from None

@@ -1,0 +1,23 @@
+"""The QoS profiles of the mission topics, chosen once for every node on both ends.
+
+- ``STATE``: the latest ``/swarm/state`` is all a decider needs; depth 1 drops a stale one if
+  a newer is already in. RELIABLE: a lost state costs a whole round.
+- ``INTENTS``: every UAV publishes on one sequencing topic and a round bursts N intents (and
+  retries): RELIABLE, depth 100.
+- ``REJECTIONS``: per-UAV, RELIABLE, depth 10.
+- ``RELIABLE``: the simulator's other streams (status, markers), RELIABLE, depth 10.
+- ``LATCHED``: maps (REP-2003) and flags a late joiner must get at once: RELIABLE +
+  TRANSIENT_LOCAL, depth 1.
+- ``RECORD``: a recorder must keep every message however long its executor is blocked.
+"""
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+STATE = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+INTENTS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+REJECTIONS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+RECORD = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)

@@ -1,0 +1,86 @@
+"""The ``main()`` of the nodes (Jazzy style) and a shutdown that survives a second signal.
+
+A non-interactive ``ros2 launch`` (scripts, CI) forwards SIGINT to every node and may send a
+second one; a user presses Ctrl-C twice. rclpy's handler turns the first SIGINT (or SIGTERM)
+into a context shutdown (spin ends); a second one used to raise ``KeyboardInterrupt`` inside
+the cleanup (``destroy_node``), printing a traceback and exiting -2. ``hold_signals`` makes
+further SIGINT / SIGTERM no-ops once cleanup has begun (the process is already on its way
+out), so the node always closes its files and exits 0.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+from typing import Callable
+
+from .params import ParamError
+
+_HELD = (signal.SIGINT, signal.SIGTERM)
+
+
+def hold_signals() -> None:
+    """From now on SIGINT and SIGTERM do nothing: the process is shutting down already."""
+    for sig in _HELD:
+        try:
+            signal.signal(sig, lambda *_: None)
+        except (ValueError, OSError):   # not the main thread: nothing to hold
+            pass
+
+
+def cleanup(*steps: Callable[[], None]) -> None:
+    """Run each step with the signals held; a ``KeyboardInterrupt`` that got in before they
+    were held does not stop the steps after it."""
+    hold_signals()
+    for step in steps:
+        try:
+            step()
+        except KeyboardInterrupt:
+            pass
+
+
+def run_node(factory, name: str, args=None) -> None:
+    """The ``main()`` of a node that spins on its own: init, build the node with
+    ``factory()``, spin; a ``ParamError`` is logged (in the node's namespace) and exits 2;
+    Ctrl-C, SIGTERM and an external shutdown end quietly (a second signal too); the node's
+    ``close()`` (if it has one) runs before it is destroyed."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = factory()
+        rclpy.spin(node)
+    except ParamError as e:
+        error_logger(name).error(str(e))
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        steps = []
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                steps.append(close)
+            steps.append(node.destroy_node)
+        steps.append(rclpy.try_shutdown)
+        cleanup(*steps)
+    if code:
+        sys.exit(code)
+
+
+def error_logger(name: str):
+    """The logger a node called ``name`` gets from this process's command line (its
+    namespace and remaps applied: ``uav3.policy_node``), for an error raised while the node
+    was being built; the bare name's logger when no node can be made."""
+    import rclpy
+
+    try:
+        probe = rclpy.create_node(name, start_parameter_services=False,
+                                  enable_rosout=False)
+    except Exception:   # noqa: BLE001 - a context already shut down, a bad remap
+        return rclpy.logging.get_logger(name)
+    logger = rclpy.logging.get_logger(probe.get_logger().name)
+    probe.destroy_node()
+    return logger
