@@ -62,8 +62,9 @@ def default_params(autopilot: str) -> dict:
 class Body:
     """Point mass: position (north, east, up) [m] from home, velocity [m/s]; the controller
     flies toward ``goal`` at most ``speed`` [m/s] with at most ``accel`` [m/s^2] and a position
-    gain ``gain`` [1/s] (ArduPilot's PSC_POSXY_P) near it; ``wind`` (north, east) [m/s] drifts
-    it, so it settles ``wind / gain`` off a held point."""
+    gain ``gain`` [1/s] (ArduPilot's PSC_POSXY_P) near it; ``wind`` (north, east) [m/s] adds
+    to its air velocity and the controller has no integrator, so it settles ``wind / gain`` [m]
+    downwind of a held point (a strong wind drifts it out of its cell)."""
 
     speed: float = 5.0
     accel: float = 2.5
@@ -93,12 +94,6 @@ class Body:
             want = [v / dist * mag for v in d] if dist > 0 else [0.0, 0.0, 0.0]
             if self.climb > 0:
                 want[2] = max(-self.climb, min(self.climb, want[2]))
-            # the controller aims its air velocity so that the ground velocity is ``want``
-            want[0] -= self.wind[0]
-            want[1] -= self.wind[1]
-            h = math.hypot(want[0], want[1])
-            if h > self.speed:
-                want[0], want[1] = want[0] * self.speed / h, want[1] * self.speed / h
         dv = [w - v for w, v in zip(want, self.vel)]
         n = math.sqrt(sum(v * v for v in dv))
         lim = self.accel * dt

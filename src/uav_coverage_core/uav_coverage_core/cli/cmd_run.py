@@ -35,6 +35,8 @@ examples:
       --out runs/ros-teacher
   uav-coverage run --ros --scenario scenarios/example.yaml --policy greedy \
       --mavlink udpout:127.0.0.1:14550 --mavlink-param autopilot=px4 --out runs/sitl
+  uav-coverage run --ros --scenario scenarios/demo.yaml --policy greedy --mavlink sim \
+      --wait-for-arrival --out runs/flight
 
 --policy llm flies a mission taught live: every UAV's moves are scored by the teacher
 (--llm-backend gemini: Google's API, key in GEMINI_API_KEY or GOOGLE_API_KEY; openai: any
@@ -51,7 +53,9 @@ PX4 OFFBOARD, e.g. SITL): one uav_mavlink_bridge bridge_node per UAV, started ne
 policy nodes; the grid's place on Earth, the autopilot and the altitude come from the
 bridge's config/bridge.yaml, or --mavlink-param NAME=VALUE. The simulator does not wait for
 the vehicles unless --wait-for-arrival is given: then every round lasts until each vehicle
-has reached its cell.
+has reached its cell. --mavlink sim starts the project's own vehicle model (vehicle_sim,
+ArduPilot-like by default) for every UAV on 127.0.0.1, so the whole loop runs with no
+hardware; --mavlink-param sim_speed=5 (sim_accel, sim_wind=N,E, sim_drop) sets the vehicles.
 """
 
 LLM_POLICY = "llm"
@@ -124,7 +128,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                           "KIND:HOST:PORT gives UAV i PORT + i (udpout:127.0.0.1:14550: UAV 0 "
                           "on 14550, UAV 1 on 14551; KIND udpout, udpin, udp, tcp or tcpin), or "
                           "list one connection per UAV, comma-separated, in id order "
-                          "(/dev/ttyUSB0,57600,/dev/ttyUSB1,57600); needs --ros")
+                          "(/dev/ttyUSB0,57600,/dev/ttyUSB1,57600); sim: the project's vehicle "
+                          "model, one per UAV; needs --ros")
     mav.add_argument("--mavlink-param", metavar="NAME=VALUE", action="append", default=None,
                      help="a bridge parameter for every UAV, e.g. autopilot=px4, "
                           "origin_lat=47.3977, origin_lon=8.5456, cell_size_m=5.0, "

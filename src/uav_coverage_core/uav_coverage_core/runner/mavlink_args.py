@@ -5,6 +5,12 @@ UAV ``i`` gets the base connection with its port plus ``i`` (the UAV id, not its
 ``udpout:127.0.0.1:14550`` -> UAV 0 on 14550, UAV 3 on 14553. A comma-separated list gives
 each UAV its own string instead, in the order of ``uav_ids`` (serial devices must be given
 so, a baud rate after a device's comma: ``/dev/ttyUSB0,57600,/dev/ttyUSB1,57600``).
+
+``--mavlink sim`` flies the project's own vehicle model (``uav_mavlink_bridge vehicle_sim``),
+one process per UAV on free consecutive UDP ports of 127.0.0.1, home on the UAV's start cell
+(``sim_vehicles``). Its bridges write a safe failsafe at connect (``failsafe_set``: the model
+starts with the firmware defaults, which do nothing on link loss). ``--mavlink-param
+sim_speed=5`` (and sim_accel, sim_wind=N,E, sim_drop, sim_position_hz) go to the vehicles.
 """
 from __future__ import annotations
 
@@ -13,6 +19,12 @@ from pathlib import Path
 from typing import Iterable, Optional
 
 PACKAGE, EXECUTABLE = "uav_mavlink_bridge", "bridge_node"
+SIM, SIM_EXECUTABLE = "sim", "vehicle_sim"
+SIM_FLAGS = {"sim_speed": "--speed", "sim_accel": "--accel", "sim_wind": "--wind",
+             "sim_drop": "--drop", "sim_position_hz": "--position-hz"}
+# the grid's place for the vehicle model (bridge.yaml's defaults), given to both sides
+SIM_GRID = {"origin_lat": 47.397742, "origin_lon": 8.545594, "cell_size_m": 5.0,
+            "heading_deg": 90.0, "autopilot": "ardupilot"}
 _NET = re.compile(r"(udpout|udpin|udp|tcp|tcpin):([A-Za-z0-9_.\-]+):(\d{1,5})")
 
 
@@ -40,6 +52,8 @@ def connections(base_connection: str, uav_ids: Iterable[int]) -> dict[int, str]:
     ids = [int(u) for u in uav_ids]
     if len(set(ids)) != len(ids):
         raise MavlinkArgsError(f"UAV ids {ids} repeat: one bridge per UAV")
+    if base_connection.strip() == SIM:      # the ports are picked when the vehicles start
+        return {u: connection_for("udpout:127.0.0.1:14550", u) for u in ids}
     parts: list[str] = []
     for p in (p.strip() for p in base_connection.split(",")):
         if re.fullmatch(r"\d+", p) and parts:
@@ -97,3 +111,82 @@ def bridge_commands(base_connection: str, uav_ids: Iterable[int], params: Option
             argv += ["-p", f"{k}:={_ros_value(v)}"]
         out.append((uid, argv))
     return out
+
+
+def free_udp_base(n: int, host: str = "127.0.0.1", tries: int = 50) -> int:
+    """A port p such that p .. p + n - 1 are free for UDP on ``host`` now."""
+    import random
+    import socket
+
+    for _ in range(tries):
+        base = random.randrange(20000, 60000 - n)
+        socks = []
+        try:
+            for i in range(n):
+                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                socks.append(s)
+                s.bind((host, base + i))
+            return base
+        except OSError:
+            continue
+        finally:
+            for s in socks:
+                s.close()
+    raise MavlinkArgsError(f"no {n} free consecutive UDP ports on {host} for the vehicle models")
+
+
+def sim_vehicles(uav_ids: Iterable[int], starts: dict, params: Optional[dict] = None, *,
+                 width: int = 1, height: int = 1, executable: Optional[str] = None,
+                 env: Optional[dict] = None, base_port: Optional[int] = None
+                 ) -> tuple[str, dict, list[tuple[int, list[str]]]]:
+    """``--mavlink sim``: ``(connection, bridge params, [(uav_id, argv)])``: the base
+    connection for the bridges (UAV i on port base + i), their parameters (the grid's place,
+    ``failsafe_set``, the user's; ``sim_*`` removed) and one vehicle model command per UAV,
+    home on ``starts[uav_id]`` (a cell; None: the grid's centre, ``width`` x ``height``)."""
+    ids = sorted(int(u) for u in uav_ids)
+    params = dict(params or {})
+    vehicle = {k: params.pop(k) for k in list(params) if k.startswith("sim_")}
+    unknown = sorted(set(vehicle) - set(SIM_FLAGS))
+    if unknown:
+        raise MavlinkArgsError(f"--mavlink-param {unknown[0]}: the vehicle model takes "
+                               f"{', '.join(SIM_FLAGS)}")
+    bridge = {**SIM_GRID, "failsafe_set": True, **params}
+    try:
+        grid = ",".join(str(float(bridge[k])) for k in ("origin_lat", "origin_lon",
+                                                         "cell_size_m", "heading_deg"))
+    except ValueError as e:
+        raise MavlinkArgsError(f"--mavlink-param: the grid's place must be numbers ({e})") from None
+    if executable is None:
+        from ..workspace import ros_executable
+
+        executable = str(ros_executable(PACKAGE, SIM_EXECUTABLE, env=env))
+    base = free_udp_base(max(ids) + 1) if base_port is None else int(base_port)
+    out = []
+    for uid in ids:
+        cell = starts.get(uid) or (width // 2, height // 2)
+        argv = [executable, "--port", str(base + uid), "--autopilot", str(bridge["autopilot"]),
+                "--sysid", "1", "--grid", grid, "--cell", f"{int(cell[0])},{int(cell[1])}",
+                "--seed", str(uid)]
+        for key, value in vehicle.items():
+            argv += [SIM_FLAGS[key], str(value)]
+        out.append((uid, argv))
+    return f"udpout:127.0.0.1:{base}", bridge, out
+
+
+def start_sim_vehicles(mission) -> None:
+    """``--mavlink sim`` for a ``RosMission``: start one vehicle model per UAV (home on its
+    start cell, process ``vehicle<id>``) and point the mission's bridges at them."""
+    from ..scenario.loader import load_scenario
+    from .ros_processes import RosMissionError
+
+    sc = load_scenario(mission.scenario_path)
+    starts = {u.id: u.start for u in sc.uavs}
+    starts.update({e.join.id: e.join.start for e in sc.events if e.join})
+    try:
+        mission.mavlink, mission.mavlink_params, cmds = sim_vehicles(
+            mission.uav_ids, starts, mission.mavlink_params, width=sc.width, height=sc.height,
+            env=mission.env)
+    except MavlinkArgsError as e:
+        raise RosMissionError(str(e)) from None
+    for uid, argv in cmds:
+        mission._start_cmd(f"vehicle{uid}", argv)

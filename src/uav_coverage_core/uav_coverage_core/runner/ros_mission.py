@@ -131,6 +131,9 @@ class RosMission:
         if self.env is None:
             self.env = self.child_env()
         self.status_path.unlink(missing_ok=True)
+        if self.mavlink == "sim":                    # --mavlink sim: our vehicle model per UAV
+            from .mavlink_args import start_sim_vehicles
+            start_sim_vehicles(self)
         if self.mavlink:
             self.bridges = self.bridge_commands()   # a bad --mavlink fails before any node
         if self.record:
@@ -239,7 +242,8 @@ class RosMission:
             rc = p.popen.returncode
             if name == "sim" and rc == 0:
                 continue
-            lossy = name.startswith("uav") or name.startswith("bridge")
+            # a bridge's status 2 is a refusal (its vehicle's failsafe would do nothing): fatal
+            lossy = name.startswith("uav") or (name.startswith("bridge") and rc != 2)
             if lossy and status is not None and status.get("step", 0) > 0:
                 if name not in self.warned:
                     self.warned.add(name)
