@@ -16,7 +16,7 @@ import numpy as np
 from ..bags.reader import MissionRecord, read_mission
 from ..scenario.model import Scenario
 from ..world.reasons import REASON_CODES, reason_kind
-from ..world.world import World
+from ..world.world import World, no_free_cell_reason
 from .headless import MissionResult, StepRecord, audit, decision_stats, trajectories
 
 
@@ -77,6 +77,16 @@ def rejection_counts(bag_dir: Path) -> dict[str, int]:
     return counts
 
 
+def _with_blocked_joins(events: list[dict], scenario: Scenario, last_step: int) -> list[dict]:
+    """``events`` plus a ``join_blocked`` entry (as the world logs it) for each scenario join
+    due by ``last_step`` whose UAV did not appear at its step: it found no free cell."""
+    joined = {(e["join"], e["step"]) for e in events if "join" in e}
+    extra = [{"step": e.step, "join_blocked": e.join.id, "reason": no_free_cell_reason(e.join.id)}
+             for e in scenario.events
+             if e.join is not None and e.step <= last_step and (e.join.id, e.step) not in joined]
+    return sorted(events + extra, key=lambda e: e["step"])
+
+
 def _cells(mask: np.ndarray) -> list[list[int]]:
     ys, xs = np.nonzero(mask)
     return [[int(x), int(y)] for x, y in zip(xs, ys)]
@@ -92,6 +102,7 @@ def summary_from_bag(bag_dir: str | Path, scenario: Scenario, policy: str,
     numbers = [s.step for s in record.steps]
     gaps = sorted(set(range(numbers[0], numbers[-1] + 1)) - set(numbers))
     positions, records, events = step_records(record)
+    events = _with_blocked_joins(events, scenario, int(record.steps[-1].step))
     last = record.steps[-1].states
     h, w = record.steps[-1].snapshot.covered.shape
     result = MissionResult(scenario, policy, world=None, records=records, positions=positions,

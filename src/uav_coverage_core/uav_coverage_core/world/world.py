@@ -7,6 +7,7 @@ The same scenario and seed always give the same mission.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Callable, Optional
 
@@ -29,6 +30,15 @@ class Violation:
     kind: str
     target: Cell
     other: Optional[int] = None
+
+
+class NoFreeCell(ValueError):
+    """A UAV cannot join: every cell is an obstacle or taken by a UAV."""
+
+
+def no_free_cell_reason(uav_id: int) -> str:
+    """The ``reason`` of a ``join_blocked`` event (the world's and the ROS summary's)."""
+    return f"no free cell left for joining UAV {uav_id}: every cell is an obstacle or a UAV's"
 
 
 # resolver(world, violations, moves) -> revised moves for (some of) the offending UAVs
@@ -74,6 +84,7 @@ class World:
         self.rejected = {k: 0 for k in VIOLATION_KINDS}
         self.events_log: list[dict] = []
         self._events = sorted(scenario.events, key=lambda e: e.step)
+        self._blocked: set[int] = set()   # joins logged as waiting for a free cell
         self.obstacles = self.static.copy()
         starts = [u.start for u in scenario.uavs if u.start is not None]
         self.dynamic.place(set(starts))
@@ -111,8 +122,15 @@ class World:
         return self.coverage_history[-1] >= self.threshold
 
     @property
+    def joins_pending(self) -> bool:
+        """A scenario join is still to come (or is waiting for a free cell)."""
+        return any(e.join is not None for e in self._events)
+
+    @property
     def done(self) -> bool:
-        return self.reached or self.step >= self.scenario.max_steps or not self.alive_ids()
+        """tau reached, ``max_steps`` run, or no UAV left and no join still to come."""
+        return (self.reached or self.step >= self.scenario.max_steps
+                or (not self.alive_ids() and not self.joins_pending))
 
     def steps_to_threshold(self) -> Optional[int]:
         for t, c in enumerate(self.coverage_history):
@@ -247,7 +265,7 @@ class World:
         for c in self.positions().values():
             occupied[c[1], c[0]] = True
         if not (~occupied).any():
-            raise ValueError("no free cell left for a joining UAV")
+            raise NoFreeCell(no_free_cell_reason(spec.id))
         if spec.start is None:
             ys, xs = np.nonzero(~occupied)
             k = int(self._place_rng.integers(len(xs)))
@@ -274,12 +292,24 @@ class World:
             self.coverage_history[-1] = self.coverage()
 
     def _apply_events(self) -> None:
+        """The scenario's events due by now. A join that finds no free cell is logged once
+        (``{step, join_blocked: id, reason}``) and tried again every step until a cell frees
+        up (a UAV waiting to take off); the mission does not end while one waits."""
+        waiting = []
         while self._events and self._events[0].step <= self.step:
             e = self._events.pop(0)
             if e.fail is not None and e.fail in self.uavs and self.uavs[e.fail].alive:
                 self.fail_uav(e.fail)
             if e.join is not None:
-                self.add_uav(e.join)
+                try:
+                    self.add_uav(e.join)
+                except NoFreeCell as err:
+                    if e.join.id not in self._blocked:
+                        self._blocked.add(e.join.id)
+                        self.events_log.append({"step": self.step, "join_blocked": e.join.id,
+                                                "reason": str(err)})
+                    waiting.append(dataclasses.replace(e, fail=None))
+        self._events[:0] = waiting
 
     def _mark_footprints(self) -> None:
         free = self.free
