@@ -1,8 +1,10 @@
 """Local HTTP servers that speak the Gemini ``generateContent`` and the OpenAI
 ``chat/completions`` wire formats, for the teacher tests (the real SDKs talk to them).
 
-A server answers from a script of behaviours first (``Reply``, ``Error``, ``Hang``, ``Drop``),
-then from its responder: a function of the request's prompt text. ``coverage_responder`` plays
+A server answers from a script of behaviours first (``Reply``, ``Error``, ``Hang``, ``Drop``,
+``Raw``: any status and body bytes, ``Drip``: a body one byte at a time), then from
+``behave(prompt text)`` when given (a behaviour or None), then from its responder: a function
+of the request's prompt text. ``coverage_responder`` plays
 a sensible LLM: it reads the reachable cells and their new-cell counts from the prompt and
 scores them. Every request is recorded (path, headers, JSON body, arrival time).
 
@@ -51,6 +53,26 @@ class Hang:
 @dataclass
 class Drop:
     pass
+
+
+@dataclass
+class Raw:
+    """Exactly these bytes as the body (no JSON encoding), with this status and type."""
+    body: bytes
+    status: int = 200
+    content_type: str = "application/json"
+
+
+@dataclass
+class Drip:
+    """A valid reply (``text``) or ``body`` bytes sent one byte every ``every_s`` [s]; with
+    ``headers_too`` the status line and headers drip as well. ``stopped_at`` is set (server
+    clock) when the client hung up."""
+    text: str = ""
+    every_s: float = 0.2
+    headers_too: bool = False
+    body: Optional[bytes] = None
+    stopped_at: Optional[float] = None
 
 
 _STATUS = {400: "INVALID_ARGUMENT", 401: "UNAUTHENTICATED", 403: "PERMISSION_DENIED",
@@ -103,10 +125,12 @@ def coverage_responder(text: str) -> str:
 class FakeLLMServer:
     """``api``: "gemini" or "openai". ``url``: the base URL to give the SDK."""
 
-    def __init__(self, api: str, responder: Callable[[str], str] = coverage_responder):
+    def __init__(self, api: str, responder: Callable[[str], str] = coverage_responder,
+                 behave: Optional[Callable[[str], object]] = None):
         assert api in ("gemini", "openai")
         self.api = api
         self.responder = responder
+        self.behave = behave
         self.script: collections.deque = collections.deque()
         self.requests: list[dict] = []
         self._stop = threading.Event()
@@ -210,6 +234,8 @@ class FakeLLMServer:
                     server.requests.append({"path": self.path, "headers": {k.lower(): v for k, v in self.headers.items()},
                                             "body": body, "t": time.monotonic(), "key": key})
                     b = server.script.popleft() if server.script else None
+                if b is None and server.behave is not None:
+                    b = server.behave(prompt_text(server.api, body))
                 if b is None:
                     b = Reply(server.responder(prompt_text(server.api, body)))
                 if isinstance(b, Hang):
@@ -223,7 +249,35 @@ class FakeLLMServer:
                 if isinstance(b, Error):
                     headers = {"Retry-After": b.retry_after} if b.retry_after else {}
                     return self._send(b.status, server._error_body(b, key), headers)
+                if isinstance(b, Raw):
+                    return self._send_raw(b.status, b.body, b.content_type)
+                if isinstance(b, Drip):
+                    return self._drip(b, model)
                 return self._send(200, server._reply_body(b, model))
+
+            def _send_raw(self, status: int, data: bytes, content_type: str):
+                self.send_response(status)
+                self.send_header("Content-Type", content_type)
+                self.send_header("Content-Length", str(len(data)))
+                self.end_headers()
+                self.wfile.write(data)
+
+            def _drip(self, b: Drip, model: str):
+                data = b.body if b.body is not None else json.dumps(
+                    server._reply_body(Reply(b.text), model)).encode()
+                head = (f"HTTP/1.1 200 OK\r\nContent-Type: application/json\r\n"
+                        f"Content-Length: {len(data)}\r\n\r\n").encode()
+                self.close_connection = True
+                if not b.headers_too:
+                    self.wfile.write(head)
+                    head = b""
+                try:
+                    for byte in head + data:
+                        if server._stop.wait(b.every_s):
+                            return
+                        self.wfile.write(bytes([byte]))
+                except OSError:   # the client hung up
+                    b.stopped_at = time.monotonic()
 
         return Handler
 

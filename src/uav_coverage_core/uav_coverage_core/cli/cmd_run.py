@@ -180,12 +180,18 @@ def make_llm_teacher(args: argparse.Namespace):
                            f"(the policy is {args.policy})")
         return None
     from ..teacher.backends import BackendError
-    from ..teacher.factory import make_teacher
+    from ..teacher.factory import check_teacher_options, make_teacher
 
     backend = args.llm_backend or "gemini"
     if backend == "expert" and args.llm_cache:
         raise CliError("--llm-cache is for the gemini and openai backends (the expert's "
                        "answers depend on the whole mission and are never cached)")
+    for flag, given_value in (("--llm-base-url", {"base_url": args.llm_base_url or ""}),
+                              ("--llm-cache", {"cache_dir": args.llm_cache})):
+        try:   # before any folder, client or node
+            check_teacher_options(backend, **given_value)
+        except ValueError as e:
+            raise CliError(f"{flag}: {e}") from None
     try:
         return make_teacher(backend, model=args.llm_model or "",
                             base_url=args.llm_base_url or "", cache_dir=args.llm_cache)

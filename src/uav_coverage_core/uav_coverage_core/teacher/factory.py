@@ -5,19 +5,49 @@ run --policy llm`` (headless) and the ROS teacher node, so both teach and trace 
 backends through ``backends.make_backend`` (the SDKs, retries, timeouts), ``expert`` through
 ``expert_backend.ExpertTeacher`` (no network). The fallback is the built-in expert for all.
 ``teacher_report`` gives the mission's sums (calls, tokens, dollars, seconds, fallbacks,
-corrections); ``write_traces`` one JSON line per decision (``TeacherTrace``). Neither holds
-the API key: backends keep it to themselves and scrub it from their errors.
+corrections, circuit-breaker openings and the decisions it answered without asking);
+``write_traces`` one JSON line per decision (``TeacherTrace``). Neither holds the API key:
+backends keep it to themselves and scrub it from their errors. ``check_teacher_options``
+checks the server URL and the cache folder before anything starts (the CLI and the node).
 """
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from typing import Optional, Union
 
 from .backends import BackendError, RetryPolicy, make_backend
+from .backends.base import check_base_url
 from .llm_planner import LLMPlanner
 
 TEACHER_BACKENDS = ("gemini", "openai", "expert")
+
+
+def check_teacher_options(backend: str, base_url: str = "",
+                          cache_dir: Union[None, str, Path] = None) -> None:
+    """ValueError, one line saying what to fix, for a server URL that is not http(s)://HOST
+    or a cache that names a file (or a folder that cannot be made or written)."""
+    if base_url:
+        if backend == "expert":
+            raise ValueError("the expert backend has no server: drop the server URL")
+        try:
+            check_base_url(base_url)
+        except BackendError as e:
+            raise ValueError(e.message) from None
+    if cache_dir:
+        path = Path(cache_dir)
+        if path.exists() and not path.is_dir():
+            raise ValueError(f"the cache {path} is a file, not a folder: give a folder (it is "
+                             "made if missing)")
+        probe = path
+        while not probe.exists() and probe != probe.parent:
+            probe = probe.parent
+        if not probe.is_dir():
+            raise ValueError(f"the cache folder {path} cannot be made: {probe} is a file")
+        if not os.access(probe, os.W_OK | os.X_OK):
+            raise ValueError(f"the cache folder {path} cannot be written ({probe} is not "
+                             "writable)")
 
 
 def make_teacher(backend: str, *, model: str = "", base_url: str = "",
@@ -25,14 +55,17 @@ def make_teacher(backend: str, *, model: str = "", base_url: str = "",
                  attempts: int = 4, retries: int = 2, decision_budget_s: float = 120.0,
                  prices: Union[None, str, Path, dict] = None,
                  api_version: Optional[str] = None,
-                 max_output_tokens: Optional[int] = None) -> LLMPlanner:
+                 max_output_tokens: Optional[int] = None,
+                 breaker_failures: int = 3, breaker_cooldown_s: float = 30.0) -> LLMPlanner:
     """The teacher of ``backend``.
 
     model: the model name ("" = gemini-2.5-flash for gemini; required for openai).
     base_url: the server ("" = the SDK's default / its environment variable).
     cache_dir: answers cached on disk there (LLM backends only). timeout_s [s]: one HTTP try.
     attempts: HTTP tries per question. retries: re-asks after a bad answer.
-    decision_budget_s [s]: bound on one UAV's decision. prices: price overrides (dict or file).
+    decision_budget_s [s]: wall-time bound on one UAV's decision. prices: price overrides
+    (dict or file). breaker_failures / breaker_cooldown_s [s]: the circuit breaker (after that
+    many failed decisions in a row the fallback decides for that long; 0 failures: off).
     Raises ValueError (bad name or value) or ``BackendError`` kind ``config`` (no key, no
     model, no URL), each naming what to set.
     """
@@ -44,6 +77,7 @@ def make_teacher(backend: str, *, model: str = "", base_url: str = "",
                          f"({decision_budget_s}) must be > 0 seconds")
     if attempts < 1:
         raise ValueError(f"attempts must be >= 1, got {attempts}")
+    check_teacher_options(backend, base_url, cache_dir)
     if backend == "expert":
         from .expert_backend import ExpertTeacher
 
@@ -69,7 +103,8 @@ def make_teacher(backend: str, *, model: str = "", base_url: str = "",
             kwargs["max_tokens"] = int(max_output_tokens)
         llm = make_backend("openai", model=model, **kwargs)
     return LLMPlanner(llm, cache=cache_dir or None, prices=prices, retries=retries,
-                      decision_budget_s=decision_budget_s, fallback=_expert())
+                      decision_budget_s=decision_budget_s, fallback=_expert(),
+                      breaker_failures=breaker_failures, breaker_cooldown_s=breaker_cooldown_s)
 
 
 def _expert():
@@ -91,6 +126,8 @@ def teacher_report(planner: LLMPlanner) -> dict:
         "fallbacks": sum(t.fallback for t in traces),
         "corrections": sum(t.corrective for t in traces),
         "errors": sum(len(t.errors) for t in traces),
+        "breaker_openings": sum(t.breaker_opened for t in traces),
+        "breaker_open_decisions": sum(t.breaker == "open" for t in traces),
     }
 
 

@@ -8,8 +8,12 @@ One decision (``score``) for UAV i at step t:
 3. then, or at once when the backend gave up (timeouts, 5xx, 429 past its tries, no key), the
    fallback planner (default ``GreedyPlanner``) scores the moves and the values' ``source``
    says so: ``"gemini+fallback:greedy"``.
-The whole decision is bounded by ``decision_budget_s`` [s] (each backend try is cut to what is
-left). A UAV with no candidate cell stays, with no call.
+The whole decision is bounded by ``decision_budget_s`` [s] of wall time (each backend try is
+cut to what is left and given up when it runs out, however slowly the server sends). A UAV
+with no candidate cell stays, with no call.
+4. a circuit breaker (``breaker.CircuitBreaker``): after ``breaker_failures`` decisions in a
+   row fell back, no decision asks for ``breaker_cooldown_s`` [s] (doubling while probes
+   fail); the fallback decides at once and the trace says ``breaker: "open"``.
 
 Every decision appends a ``TeacherTrace`` to ``planner.traces`` (prompt hashes, tries, errors,
 tokens, dollars, seconds, fallback flag); ``planner.meter`` sums tokens, dollars and seconds
@@ -30,6 +34,7 @@ from ..planners.base import ActionValues, Planner
 from ..world.grid import Cell
 from ..world.snapshot import Snapshot
 from .backends.base import BackendError, LLMBackend
+from .breaker import OPEN, CircuitBreaker
 from .cache import CachedBackend, ResponseCache
 from .correction import correction_resolver, correction_text  # noqa: F401 (re-exported)
 from .costs import CostMeter, PriceTable
@@ -71,6 +76,8 @@ class TeacherTrace:
     output_tokens: int = 0
     dollars: float = 0.0
     seconds: float = 0.0
+    breaker: str = "closed"        # "closed", "probe" (first ask after a pause) or "open"
+    breaker_opened: bool = False   # this decision's failure opened the breaker
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -84,6 +91,7 @@ class LLMPlanner(Planner):
     (identical prompts answered from disk). prices: overrides for ``PriceTable`` (dict or
     YAML/JSON file). decision_budget_s: bound on one decision's time [s].
     prompt_options: keyword arguments for ``build_prompt`` (``history_len``, ...).
+    breaker_failures / breaker_cooldown_s: the circuit breaker (0 failures: off).
     """
 
     name = "llm"
@@ -93,7 +101,8 @@ class LLMPlanner(Planner):
                  prices: Union[None, str, Path, Mapping] = None,
                  decision_budget_s: float = 120.0,
                  prompt_options: Optional[Mapping[str, Any]] = None,
-                 max_reason_chars: int = MAX_REASON_CHARS):
+                 max_reason_chars: int = MAX_REASON_CHARS,
+                 breaker_failures: int = 3, breaker_cooldown_s: float = 30.0):
         if retries < 0:
             raise ValueError(f"retries must be >= 0, got {retries}")
         if decision_budget_s <= 0:
@@ -106,6 +115,8 @@ class LLMPlanner(Planner):
         self.meter = CostMeter(PriceTable(prices))
         self.traces: list[TeacherTrace] = []
         self._fallback = fallback
+        self.breaker = CircuitBreaker(breaker_failures, breaker_cooldown_s,
+                                      max(600.0, breaker_cooldown_s))
 
     @property
     def fallback(self) -> Planner:
@@ -122,6 +133,7 @@ class LLMPlanner(Planner):
         """A new mission: traces and the mission's cost sums start again."""
         self.traces = []
         self.meter.reset()
+        self.breaker.reset()
         self.fallback.reset(seed)
 
     def score(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> ActionValues:
@@ -148,7 +160,13 @@ class LLMPlanner(Planner):
             return ActionValues(uav_id, (), (), (), trace.source)
         current = snap.agent(uav_id).cell
         feedback: Optional[str] = None
-        for k in range(self.retries + 1):
+        trace.breaker = self.breaker.state()
+        asks = 0 if trace.breaker == OPEN else self.retries + 1
+        if not asks:
+            trace.errors.append(f"breaker open: {self.breaker.in_a_row} decisions in a row "
+                                "fell back; the fallback decides without asking for "
+                                f"{self.breaker.seconds_left():.1f} s more")
+        for k in range(asks):
             prompt = build_prompt(snap, uav_id, claimed, correction=correction,
                                   feedback=feedback, **self.prompt_options)
             rec = AttemptRecord(prompt.digest(backend.model),
@@ -189,7 +207,10 @@ class LLMPlanner(Planner):
                 feedback = reason
                 continue
             self._close(trace, t0)
+            self.breaker.record(True)
             return values
+        if asks:
+            trace.breaker_opened = self.breaker.record(False)
         values = self.fallback.score(snap, uav_id, claimed)
         if tuple(values.cells) != tuple(actions):
             raise RuntimeError(f"fallback {self.fallback.name!r} scored other cells than "

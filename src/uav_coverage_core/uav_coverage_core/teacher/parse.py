@@ -3,6 +3,9 @@
 ``parse_answer`` finds the JSON object in the reply (the whole text, a code fence, or the first
 balanced ``{...}`` inside prose), then validates it against the UAV's action set. Any problem
 raises ``AnswerError`` whose ``reason`` says what to fix, in words fit to send back to the LLM.
+A hostile answer costs linear time: over ``MAX_ANSWER_CHARS`` it is rejected unread, nested
+deeper than ``MAX_DEPTH`` it is rejected before any ``json`` call (no ``RecursionError``), and
+the search for an object in prose is one scan plus a bounded number of parses.
 
 Choices, case by case:
 - ``uav_id``: must be the integer asked for (a string such as ``"2"`` is rejected).
@@ -25,6 +28,9 @@ from ..planners.base import ActionValues
 from ..world.grid import Cell
 
 MAX_REASON_CHARS = 200
+MAX_ANSWER_CHARS = 64_000   # a longer answer is rejected unread (a full answer is ~1-12 KB)
+MAX_DEPTH = 32              # the answer object nests 4 deep; deeper is rejected unparsed
+MAX_CANDIDATES = 32         # fenced blocks, then balanced {...} pieces, tried at most
 _FENCE = re.compile(r"```[ \t]*(?:json|JSON)?[ \t]*\r?\n?(.*?)```", re.DOTALL)
 
 
@@ -45,54 +51,74 @@ def _nan_constant(name: str) -> float:
 
 
 def _loads(text: str) -> Any:
-    return json.loads(text, parse_constant=_nan_constant)
+    try:
+        return json.loads(text, parse_constant=_nan_constant)
+    except RecursionError:  # belt and braces: _scan rejects deep nesting before any parse
+        raise ValueError("nested too deeply") from None
 
 
-def _balanced_objects(text: str) -> Iterable[str]:
-    """Every balanced ``{...}`` substring, in order of its opening brace, skipping braces inside
-    JSON strings."""
-    start = text.find("{")
-    while start != -1:
-        depth, in_str, esc = 0, False, False
-        for i in range(start, len(text)):
-            ch = text[i]
-            if in_str:
-                if esc:
-                    esc = False
-                elif ch == "\\":
-                    esc = True
-                elif ch == '"':
-                    in_str = False
-            elif ch == '"':
-                in_str = True
-            elif ch == "{":
-                depth += 1
-            elif ch == "}":
-                depth -= 1
-                if depth == 0:
-                    yield text[start:i + 1]
-                    break
-        start = text.find("{", start + 1)
+# A JSON string (possibly unterminated) or one bracket: the only tokens the scan looks at.
+_TOKEN = re.compile(r'"[^"\\]*(?:\\.[^"\\]*)*"?|[{}\[\]]', re.DOTALL)
 
 
-def extract_json(text: str) -> Any:
+def _scan(text: str) -> tuple[int, list[tuple[int, int]]]:
+    """One linear pass over ``text``: the deepest nesting of ``[``/``{`` outside JSON strings
+    (the pass stops once it passes ``MAX_DEPTH``), and every balanced ``{...}`` span
+    ``(start, end)`` in order of its opening brace."""
+    depth = deepest = 0
+    opens: list[int] = []
+    spans: list[tuple[int, int]] = []
+    for m in _TOKEN.finditer(text):
+        ch = text[m.start()]
+        if ch == '"':
+            continue
+        if ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+            if deepest > MAX_DEPTH:
+                return deepest, []
+            if ch == "{":
+                opens.append(m.start())
+        else:
+            depth = max(0, depth - 1)
+            if ch == "}" and opens:
+                spans.append((opens.pop(), m.end()))
+    spans.sort()
+    return deepest, spans
+
+
+def extract_json(text: str, max_chars: int = MAX_ANSWER_CHARS) -> Any:
     """The JSON value of the answer: the whole text, else the first fenced block that parses,
-    else the first balanced ``{...}`` that parses. Raises ``AnswerError('not_json')``."""
+    else the first balanced ``{...}`` that parses. Raises ``AnswerError('not_json')``; an
+    answer over ``max_chars`` characters or nested deeper than ``MAX_DEPTH`` is rejected
+    unread (``too_long`` / ``too_deep``). Time is linear in the text's length: one scan,
+    then at most ``MAX_CANDIDATES`` parses of disjoint or shallowly nested pieces."""
     if not isinstance(text, str) or not text.strip():
         raise AnswerError("not_json", "the answer was empty; reply with the JSON object only")
+    if len(text) > max_chars:
+        raise AnswerError("too_long", f"the answer was {len(text)} characters, more than the "
+                          f"{max_chars} allowed; reply with the JSON object only and keep "
+                          "every reason under 10 words")
     stripped = text.strip()
+    deepest, spans = _scan(stripped)
+    if deepest > MAX_DEPTH:
+        raise AnswerError("too_deep", f"the answer nested brackets more than {MAX_DEPTH} "
+                          "deep; reply with the flat JSON object described under "
+                          "'Output format'")
     try:
         return _loads(stripped)
     except ValueError:
         pass
-    for m in _FENCE.finditer(stripped):
+    for k, m in enumerate(_FENCE.finditer(stripped)):
+        if k >= MAX_CANDIDATES:
+            break
         try:
             return _loads(m.group(1).strip())
         except ValueError:
             continue
-    for candidate in _balanced_objects(stripped):
+    for start, end in spans[:MAX_CANDIDATES]:
         try:
-            return _loads(candidate)
+            return _loads(stripped[start:end])
         except ValueError:
             continue
     if "{" in stripped:
@@ -146,12 +172,13 @@ def check_score(v: Any) -> Optional[str]:
 
 def parse_answer(text: str, *, uav_id: int, actions: Iterable[Cell],
                  current: Optional[Cell] = None, source: str = "llm",
-                 max_reason_chars: int = MAX_REASON_CHARS) -> ActionValues:
+                 max_reason_chars: int = MAX_REASON_CHARS,
+                 max_answer_chars: int = MAX_ANSWER_CHARS) -> ActionValues:
     """Validate one answer and return its ``ActionValues`` in the order of ``actions``.
 
     Raises ``AnswerError`` naming every problem found (at most 6)."""
     actions = [tuple(int(x) for x in c) for c in actions]
-    data = extract_json(text)
+    data = extract_json(text, max_answer_chars)
     if not isinstance(data, dict):
         raise AnswerError("not_object", f"the answer was a JSON {type(data).__name__}, "
                           "not the JSON object described under 'Output format'")

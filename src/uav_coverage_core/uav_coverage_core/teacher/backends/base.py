@@ -3,8 +3,12 @@
 Retries live here, shared by all backends: HTTP 408/429/5xx, timeouts and dropped connections
 are tried again with exponential backoff; a delay the server asks for (``RetryInfo.retryDelay``
 in the error body, ``Retry-After`` / ``retry-after-ms`` headers) is waited instead when it is
-longer. Every attempt is bounded by the backend's timeout [s], and the whole call by an optional
-deadline (a ``time.monotonic()`` value) so that one decision never takes unbounded time.
+longer. Every attempt is bounded in wall time by the backend's timeout [s] (``run_bounded``:
+the try runs in a worker thread and is given up when its time is out, however slowly the
+server drips bytes), and the whole call by an optional deadline (a ``time.monotonic()``
+value), so one decision never takes longer than its budget. A reply the SDK cannot read (not
+JSON, wrong types, a body over ``http_guard.MAX_REPLY_BYTES``) is a ``BackendError`` of kind
+``bad_response``, never the SDK's own exception.
 
 The API key never leaves a backend: ``scrub`` removes it from every error text, and a
 ``BackendError`` is raised without the SDK's exception chained to it.
@@ -15,7 +19,9 @@ import email.utils
 import logging
 import random
 import re
+import threading
 import time
+import urllib.parse
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Mapping, Optional
@@ -24,7 +30,8 @@ log = logging.getLogger(__name__)
 
 RETRYABLE_STATUS = (408, 429, 500, 502, 503, 504, 529)
 ERROR_KINDS = ("rate_limit", "server", "timeout", "connection", "auth", "bad_request",
-               "config", "deadline")
+               "config", "deadline", "bad_response")
+HARD_GRACE_S = 0.1   # [s] past a try's timeout before run_bounded gives up on it
 
 
 @dataclass(frozen=True)
@@ -132,6 +139,50 @@ def parse_retry_delay(details: Any = None, headers: Optional[Mapping[str, str]] 
     return None
 
 
+def check_base_url(url: str) -> str:
+    """``url`` if it is an ``http://`` or ``https://`` URL with a host (and a valid port),
+    else ``BackendError('config')`` saying what to give."""
+    example = "e.g. http://localhost:8000/v1"
+    try:
+        parts = urllib.parse.urlsplit(str(url))
+        host, _port = parts.hostname, parts.port   # .port raises on a bad port
+    except ValueError as e:
+        raise BackendError("config", f"the server URL {str(url)[:200]!r} cannot be read "
+                           f"({e}); give http://HOST[:PORT]/PATH, {example}") from None
+    if parts.scheme not in ("http", "https"):
+        what = f"scheme {parts.scheme!r}" if parts.scheme else "no scheme"
+        raise BackendError("config", f"the server URL {str(url)[:200]!r} has {what}; it must "
+                           f"start with http:// or https://, {example}")
+    if not host:
+        raise BackendError("config", f"the server URL {str(url)[:200]!r} names no host; "
+                           f"{example}")
+    return str(url)
+
+
+def run_bounded(fn: Callable[[], Completion], seconds: float) -> Completion:
+    """``fn()`` in a daemon thread, waited for at most ``seconds`` [s] of wall time; then a
+    retryable ``BackendError('timeout')`` (the thread is left to end at its own, equal,
+    timeout). What ``fn`` raises is raised here."""
+    box: dict = {}
+    done = threading.Event()
+
+    def work():
+        try:
+            box["out"] = fn()
+        except BaseException as e:  # handed to the caller below
+            box["err"] = e
+        finally:
+            done.set()
+
+    threading.Thread(target=work, name="llm-try", daemon=True).start()
+    if not done.wait(max(0.0, seconds)):
+        raise BackendError("timeout", f"no complete answer within {seconds:.2f} s (the try "
+                           "was cut off; the server was silent or too slow)", retryable=True)
+    if "err" in box:
+        raise box.pop("err")
+    return box["out"]
+
+
 @dataclass(frozen=True)
 class RetryPolicy:
     """attempts: tries per call, the first included. Backoff: ``initial_delay *
@@ -175,7 +226,7 @@ def call_with_retries(attempt: Callable[[float], Completion], policy: RetryPolic
                 break
             per_try = min(per_try, left)
         try:
-            out = attempt(per_try)
+            out = run_bounded(lambda: attempt(per_try), per_try + HARD_GRACE_S)
             return Completion(out.text, out.finish_reason, out.input_tokens, out.output_tokens,
                               time.monotonic() - t0, out.model, k + 1, False)
         except BackendError as e:

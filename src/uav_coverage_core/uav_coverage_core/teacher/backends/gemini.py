@@ -11,6 +11,9 @@
   ``RetryInfo.retryDelay`` (or ``Retry-After``) the server asks for.
 - Timeout: ``timeout_s`` [s] per try, passed per request, so a deadline can shorten it.
 - ``finishReason`` ``MAX_TOKENS`` is returned as ``Completion.finish_reason == "MAX_TOKENS"``.
+- A 200 reply the SDK cannot read (not JSON, HTML, ``parts: [1, 2]``, a token count of
+  ``"many"``, over ``max_reply_bytes``) is ``BackendError('bad_response')``, not retried: the
+  planner's fallback decides. The SDK's ``httpx`` client carries ``http_guard.event_hooks``.
 """
 from __future__ import annotations
 
@@ -18,7 +21,8 @@ import os
 from typing import Optional
 
 from .base import (RETRYABLE_STATUS, BackendError, Completion, LLMBackend, RetryPolicy,
-                   normalise_finish, parse_retry_delay, scrub)
+                   check_base_url, normalise_finish, parse_retry_delay, scrub)
+from .http_guard import MAX_REPLY_BYTES, ReplyTooLarge, event_hooks, guard_error
 
 DEFAULT_MODEL = "gemini-2.5-flash"
 KEY_ENV = ("GOOGLE_API_KEY", "GEMINI_API_KEY")
@@ -48,7 +52,8 @@ class GeminiBackend(LLMBackend):
                  base_url: Optional[str] = None, api_version: Optional[str] = None,
                  timeout_s: float = 30.0, retry: Optional[RetryPolicy] = None,
                  temperature: Optional[float] = 0.0, max_output_tokens: Optional[int] = None,
-                 thinking_budget: Optional[int] = None):
+                 thinking_budget: Optional[int] = None,
+                 max_reply_bytes: int = MAX_REPLY_BYTES):
         from google import genai
         from google.genai import types
 
@@ -62,6 +67,8 @@ class GeminiBackend(LLMBackend):
         self.timeout_s = float(timeout_s)
         self.retry = retry or RetryPolicy()
         self.base_url = base_url or os.environ.get(BASE_URL_ENV) or None
+        if self.base_url:
+            check_base_url(self.base_url)
         self._secrets = (key,)
         self._types = types
         self._temperature = temperature
@@ -69,7 +76,8 @@ class GeminiBackend(LLMBackend):
         self._thinking_budget = thinking_budget
         http = types.HttpOptions(base_url=self.base_url, api_version=api_version,
                                  timeout=int(self.timeout_s * 1000),
-                                 retry_options=types.HttpRetryOptions(attempts=1))
+                                 retry_options=types.HttpRetryOptions(attempts=1),
+                                 client_args={"event_hooks": event_hooks(max_reply_bytes)})
         self._client = genai.Client(api_key=key, http_options=http)
         self._timeouts, self._transport = _transport_errors()
         from google.genai import errors
@@ -101,6 +109,7 @@ class GeminiBackend(LLMBackend):
         try:
             r = self._client.models.generate_content(
                 model=self.model, contents=prompt.user, config=self._config(prompt, timeout_s))
+            return self._completion(r)
         except self._errors.APIError as e:
             code = int(getattr(e, "code", 0) or 0)
             headers = getattr(getattr(e, "response", None), "headers", None)
@@ -112,16 +121,23 @@ class GeminiBackend(LLMBackend):
                         f"{getattr(e, 'message', '') or ''}"[:500], self._secrets)
             raise BackendError(kind, msg, status=code, retryable=code in RETRYABLE_STATUS,
                                retry_after=delay) from None
-        except self._timeouts as e:
-            raise BackendError("timeout", f"no answer within {timeout_s:.2f} s "
-                               f"({type(e).__name__})", retryable=True) from None
-        except self._transport as e:
-            raise BackendError("connection", scrub(f"{type(e).__name__}: {e}"[:300],
-                                                   self._secrets), retryable=True) from None
-        except self._errors.UnknownApiResponseError as e:  # a body that is not JSON
-            raise BackendError("server", scrub(f"unreadable response: {e}"[:300],
-                                               self._secrets), retryable=True) from None
-        return self._completion(r)
+        except Exception as e:  # noqa: BLE001 - whatever the SDK raises on a reply
+            raise self._other_error(e, timeout_s) from None
+
+    def _other_error(self, e: Exception, timeout_s: float) -> BackendError:
+        """A transport failure (retryable) or an unreadable reply (``bad_response``)."""
+        guard = guard_error(e)
+        if isinstance(guard, ReplyTooLarge):
+            return BackendError("bad_response", str(guard))
+        if guard is not None or isinstance(e, self._timeouts):
+            return BackendError("timeout", f"no answer within {timeout_s:.2f} s "
+                                f"({type(guard or e).__name__})", retryable=True)
+        if isinstance(e, self._transport):
+            return BackendError("connection", scrub(f"{type(e).__name__}: {e}"[:300],
+                                                    self._secrets), retryable=True)
+        return BackendError("bad_response", scrub(f"the server's reply could not be read "
+                                                  f"({type(e).__name__}: {e})"[:300],
+                                                  self._secrets))
 
     def _completion(self, r) -> Completion:
         usage = getattr(r, "usage_metadata", None)
@@ -133,9 +149,16 @@ class GeminiBackend(LLMBackend):
         if not candidates:
             feedback = getattr(r, "prompt_feedback", None)
             block = getattr(feedback, "block_reason", None)
+            if block is None and usage is None:   # e.g. a body of [1, 2] or {}
+                raise BackendError("bad_response", "the server's reply is not a "
+                                   "generateContent answer (no candidates, no prompt "
+                                   "feedback, no usage)")
             return Completion("", normalise_finish(block) if block else "NO_CANDIDATES",
                               n_in, n_out, 0.0, model)
         c = candidates[0]
+        if getattr(c, "content", None) is None and getattr(c, "finish_reason", None) is None:
+            raise BackendError("bad_response", "the server's reply holds a candidate with "
+                               "neither content nor a finish reason")
         parts = getattr(getattr(c, "content", None), "parts", None) or []
         text = "".join(p.text for p in parts
                        if getattr(p, "text", None) and not getattr(p, "thought", False))
