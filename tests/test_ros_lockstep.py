@@ -149,6 +149,32 @@ def test_chain_deadline_and_rejection():
     assert c.on_rejection(0, 0, []) is None                # an old attempt
 
 
+def test_chain_in_waves_waits_for_its_list_only():
+    """UAVs 0 and 2 far apart on 40 x 10, UAV 1 next to 0: UAV 2 waits for nobody; UAV 0
+    does not take UAV 2's claim (UAV 2 is behind it and did not wait for it), as under strict
+    chaining; a strict chain (the teacher's) still waits for both."""
+    from uav_coverage_core.planners import waves
+    sc = Scenario(name="w", seed=1, width=40, height=10,
+                  uavs=(UavSpec(0, 1, (0, 0)), UavSpec(1, 1, (2, 0)), UavSpec(2, 1, (39, 9))))
+    w = World(sc)
+    msg = states_msg(w)
+    msg.wait_count, msg.wait_for = waves.flatten(
+        msg.decision_order, waves.wait_lists(snapshot_roundtrip(w.snapshot()), "greedy"))
+    assert list(msg.wait_count) == [0, 1, 0]
+    c2 = IntentChain(2, GreedyPlanner(), deadline_s=0.5)
+    first = c2.on_state(msg, now=0.0)
+    assert first is not None                         # decides at once, in the first wave
+    strict = IntentChain(2, GreedyPlanner(), deadline_s=0.5, waves=False)
+    assert strict.on_state(msg, now=0.0) is None and strict.pending == (0, 1)
+    c0 = IntentChain(0, GreedyPlanner(), deadline_s=0.5)
+    c0.on_intent(0, 2, first.decision.cell, 0, now=0.0)   # heard before its own state
+    d0 = c0.on_state(msg, now=0.0)
+    assert d0 is not None and c0.claimed() == {}
+    expected = decide_team(GreedyPlanner(), snapshot_roundtrip(w.snapshot()))
+    assert (d0.decision.cell, first.decision.cell) == (expected[0].cell, expected[2].cell)
+    assert d0.plan_fingerprint == 0                  # greedy keeps no plan
+
+
 def test_chain_idles_when_its_uav_is_not_flying():
     w = world3()
     c = IntentChain(7, GreedyPlanner(), deadline_s=0.5)
@@ -160,11 +186,13 @@ def test_read_intent_matches_rclpy_serialization():
     ser = pytest.importorskip("rclpy.serialization")
     msgs = pytest.importorskip("uav_coverage_msgs.msg")
     for frame_id, step in (("", 0), ("m", 1), ("map", 4_000_000_000), ("frame-17", 12)):
-        m = msgs.Intent(step=step, uav_id=42, x=-3, y=17, attempt=3, source="greedy",
-                        values=[msgs.ActionValue(x=1, y=2, score=50.0, reason="r")])
-        m.header.frame_id = frame_id
-        k = read_intent(ser.serialize_message(m))
-        assert (k.step, k.uav_id, k.x, k.y, k.attempt) == (step, 42, -3, 17, 3)
+        for values in ([msgs.ActionValue(x=1, y=2, score=50.0, reason="r")], []):
+            m = msgs.Intent(step=step, uav_id=42, x=-3, y=17, attempt=3, source="greedy",
+                            plan_fingerprint=0xDEADBEEF, values=values)
+            m.header.frame_id = frame_id
+            k = read_intent(ser.serialize_message(m))
+            assert (k.step, k.uav_id, k.x, k.y, k.attempt, k.plan_fingerprint) == \
+                (step, 42, -3, 17, 3, 0xDEADBEEF)
     with pytest.raises(ValueError):
         read_intent(b"\x00\x01\x00\x00" + b"\x00" * 8)
 

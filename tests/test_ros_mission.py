@@ -40,9 +40,10 @@ uavs:
 
 
 
-def fly_ros(folder, policy: str):
-    """``uav-coverage run --ros`` of SCENARIO in ``folder`` with ``policy``, on a domain of its
-    own: (out folder, completed process, wall time [s], domain id)."""
+def fly_ros(folder, policy: str, *extra: str):
+    """``uav-coverage run --ros`` of SCENARIO in ``folder`` with ``policy`` (and ``extra``
+    arguments), on a domain of its own: (out folder, completed process, wall time [s], domain
+    id)."""
     scenario = folder / "three.yaml"
     scenario.write_text(SCENARIO)
     out = folder / "run"
@@ -52,7 +53,7 @@ def fly_ros(folder, policy: str):
     try:
         proc = subprocess.run([sys.executable, "-m", "uav_coverage_core.cli.main", "run", "--ros",
                                "--scenario", str(scenario), "--policy", policy, "--out",
-                               str(out), "--quiet"], env=env, capture_output=True, text=True,
+                               str(out), "--quiet", *extra], env=env, capture_output=True, text=True,
                               timeout=150)
     finally:
         domain.release()
@@ -61,8 +62,8 @@ def fly_ros(folder, policy: str):
 
 @pytest.fixture(scope="module")
 def flown(tmp_path_factory):
-    """The greedy mission, flown once for the module."""
-    return fly_ros(tmp_path_factory.mktemp("ros_mission"), "greedy")
+    """The greedy mission, flown once for the module, recording the candidates' values."""
+    return fly_ros(tmp_path_factory.mktemp("ros_mission"), "greedy", "--record-values")
 
 
 def test_three_uav_mission_reaches_tau_with_zero_violations(flown):
@@ -107,6 +108,13 @@ def test_plan_keeping_policies_over_ros_fly_the_headless_mission(tmp_path, polic
     assert ros["trajectories"] == head["trajectories"]
     assert ros["steps"] == head["steps"] and ros["final_map"] == head["final_map"]
     assert processes_mentioning(str(out)) == []
+    # values off by default: the chain's intents carry only the cell and the plan's fingerprint
+    rec = read_mission(out / "bag")
+    assert rec.counts["/swarm/intent_values"] == 0 and not rec.rows
+    for m in rec.steps:
+        for r in m.intents:
+            assert not r.values.cells
+    assert all(s.status.plan_disagreements == 0 for s in rec.steps if s.status is not None)
 
 
 def test_bag_holds_every_step_states_and_intents(flown):
@@ -119,6 +127,7 @@ def test_bag_holds_every_step_states_and_intents(flown):
     assert rec.counts["/swarm/state"] == rec.counts["/swarm/status"] == len(steps)
     deciding = rec.steps[:-1]
     assert rec.counts["/swarm/intents"] == sum(len(m.snapshot.order) for m in deciding)
+    assert rec.counts["/swarm/intent_values"] == rec.counts["/swarm/intents"]   # --record-values
     for m in deciding:
         assert sorted(r.uav_id for r in m.intents) == sorted(m.snapshot.order), m.step
         for r in m.intents:
@@ -133,6 +142,13 @@ def test_bag_holds_every_step_states_and_intents(flown):
     from uav_coverage_core.bags.typestore import mission_typestore
     with AnyReader([out / "bag"], default_typestore=mission_typestore()) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
+        conns = [c for c in reader.connections if c.topic in ("/swarm/intents", "/swarm/state")]
+        raw = [(c.topic, reader.deserialize(d, c.msgtype)) for c, _, d in reader.messages(conns)]
+    # the radio format: chain intents without values, packed states with wait lists
+    assert all(len(m.values) == 0 for t, m in raw if t == "/swarm/intents")
+    states = [m for t, m in raw if t == "/swarm/state"]
+    assert all(m.packed and len(m.covered) == (12 * 12 + 7) // 8 for m in states)
+    assert all(len(m.wait_count) == len(m.decision_order) for m in states)
     assert counts["/occupancy"] >= 1 and counts["/coverage"] == len(steps)
     assert counts["/swarm/markers"] >= 1
     assert {"/uav0/rejection", "/uav1/rejection", "/uav2/rejection"} <= set(counts)

@@ -10,7 +10,9 @@ chaining: a UAV decides once the intents of the UAVs ahead of it are in (its own
 handed over at once; the others' come on ``/swarm/intents`` or their wait of
 ``intent_deadline_s`` passes), never on a claimed cell. The teacher is asked UAV by UAV (``teacher.factory.make_teacher``: prompt,
 checked answer, retries, fallback to the expert) and each ``Intent`` goes out on
-``/swarm/intents`` with the value and reason of every candidate. A ``Rejection`` on
+``/swarm/intents`` (for the chain) and, with the value and reason of every candidate, on
+``/swarm/intent_values``. Its chains wait strictly for every UAV ahead (the prompt lists
+every move already chosen), whatever wait lists the state carries. A ``Rejection`` on
 ``/uavN/rejection`` is answered by the corrective re-query naming the conflict
 (``teacher.correction.CorrectingPlanner``). Tokens, dollars and seconds are logged per call and
 per mission; the API key never (the backends keep it).
@@ -36,8 +38,8 @@ from uav_coverage_core.teacher.factory import teacher_report
 from uav_coverage_core.world.grid import index_cell
 from uav_coverage_ros import qos
 from uav_coverage_ros.intent_msg import intent_msg
-from uav_coverage_ros.names import (INTENT_TOPIC, STATE_TOPIC, STATUS_TOPIC, interface_msg_dir,
-                                    rejection_topic)
+from uav_coverage_ros.names import (INTENT_TOPIC, INTENT_VALUES_TOPIC, STATE_TOPIC,
+                                    STATUS_TOPIC, interface_msg_dir, rejection_topic)
 from uav_coverage_ros.params import ParamError, declare_all
 from uav_coverage_ros.run import run_node
 
@@ -47,7 +49,8 @@ from .recording import MissionRecording
 # Deciding wants the latest state only (depth 1 drops a stale one if a newer one is in);
 # the recording must keep every message, however long a teacher call blocks the executor.
 STATE_QOS, INTENT_QOS, REJECT_QOS, RECORD_QOS = qos.STATE, qos.INTENTS, qos.REJECTIONS, qos.RECORD
-RECORDED = ((STATE_TOPIC, AgentStates), (INTENT_TOPIC, Intent), (STATUS_TOPIC, MissionStatus))
+RECORDED = ((STATE_TOPIC, AgentStates), (INTENT_TOPIC, Intent), (INTENT_VALUES_TOPIC, Intent),
+            (STATUS_TOPIC, MissionStatus))
 
 
 class TeacherNode(Node):
@@ -78,6 +81,7 @@ class TeacherNode(Node):
                                          RECORD_QOS, raw=True)
             self.create_timer(self.p["flush_s"], self.recording.tick)
         self.intent_pub = self.create_publisher(Intent, INTENT_TOPIC, INTENT_QOS)
+        self.values_pub = self.create_publisher(Intent, INTENT_VALUES_TOPIC, INTENT_QOS)
         self.create_subscription(AgentStates, STATE_TOPIC, self._on_state, STATE_QOS)
         self.create_subscription(Intent, INTENT_TOPIC, self._on_intent, INTENT_QOS)
         if self.owned is not None:
@@ -96,7 +100,9 @@ class TeacherNode(Node):
     def _chain(self, uid: int) -> IntentChain:
         if uid not in self.chains:
             self.planners[uid] = CorrectingPlanner(self.teacher)
-            self.chains[uid] = IntentChain(uid, self.planners[uid], self.p["intent_deadline_s"])
+            # strict: the prompt lists every move already chosen, so it waits for all ahead
+            self.chains[uid] = IntentChain(uid, self.planners[uid], self.p["intent_deadline_s"],
+                                           waves=False)
             self.reject_subs[uid] = self.create_subscription(
                 Rejection, rejection_topic(uid),
                 lambda msg, u=uid: self._on_rejection(u, msg), REJECT_QOS)
@@ -179,8 +185,10 @@ class TeacherNode(Node):
             self.timer.cancel()
 
     def _publish(self, uid: int, choice: Choice) -> None:
-        msg = intent_msg(choice, uid, self.get_clock().now().to_msg())
-        self.intent_pub.publish(msg)
+        stamp = self.get_clock().now().to_msg()
+        msg = intent_msg(choice, uid, stamp)
+        self.intent_pub.publish(intent_msg(choice, uid, stamp, values=False))
+        self.values_pub.publish(msg)
         self._log_call(uid, choice)
 
     def _log_call(self, uid: int, choice: Choice) -> None:

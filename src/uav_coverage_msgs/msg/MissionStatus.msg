@@ -11,3 +11,4 @@ uint32[] alive              # [UAV id] the UAVs flying
 uint32[] missing            # [UAV id] UAVs whose intent did not come by the deadline in the last round (they stayed)
 uint32[] rejected           # [UAV id] UAVs with an intent rejected in the last round
 float32 round_time_ms       # [ms] wall time of the last round, first state out to next state out
+uint32 plan_disagreements   # [-] intents of the last round whose plan fingerprint was not the swarm's most common one (0: all plans agree)

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from uav_coverage_core.topics import (INTENT_TOPIC, REJECTION, STATE_TOPIC,  # noqa: F401
-                                      STATUS_TOPIC, rejection_topic, uav_namespace)
+from uav_coverage_core.topics import (INTENT_TOPIC, INTENT_VALUES_TOPIC,  # noqa: F401
+                                      REJECTION, STATE_TOPIC, STATUS_TOPIC, rejection_topic,
+                                      uav_namespace)
 
 from .params import ParamError
 

@@ -1,7 +1,10 @@
 """The QoS profiles of the mission topics, chosen once for every node on both ends.
 
 - ``STATE``: the latest ``/swarm/state`` is all a decider needs; depth 1 drops a stale one if
-  a newer is already in. RELIABLE: a lost state costs a whole round.
+  a newer is already in. RELIABLE: a lost state costs a whole round. TRANSIENT_LOCAL: a node
+  that starts or restarts mid-mission gets the current state at once (and with it all its
+  inputs: nothing depends on earlier messages). ``STATE_PUB``, the simulator's end, keeps
+  10 so that a slow reliable reader (the recorder) still gets every state.
 - ``INTENTS``: every UAV publishes on one sequencing topic and a round bursts N intents (and
   retries): RELIABLE, depth 100.
 - ``REJECTIONS``: per-UAV, RELIABLE, depth 10.
@@ -14,7 +17,10 @@ from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-STATE = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+STATE = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                   durability=DurabilityPolicy.TRANSIENT_LOCAL)
+STATE_PUB = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 INTENTS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 REJECTIONS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)

@@ -2,8 +2,8 @@
 # --params-file <share>/config/recorder.yaml -p bag_path:=DIR`).
 /**:
   ros__parameters:
-    topics: ["/swarm/state", "/swarm/intents", "/swarm/status", "/occupancy", "/coverage",
-             "/swarm/markers"]
+    topics: ["/swarm/state", "/swarm/intents", "/swarm/intent_values", "/swarm/status",
+             "/occupancy", "/coverage", "/swarm/markers"]
     discover_packages: ["uav_coverage_msgs"]   # also record e.g. /uavN/rejection
     discover_period_s: 0.5    # [s] how often to look for new topics
     chunk_kib: 64             # [KiB] MCAP chunk: about the most a SIGKILL loses

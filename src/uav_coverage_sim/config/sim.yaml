@@ -20,3 +20,6 @@
     wait_for_arrival: false   # [-] also wait each round for the vehicles (MAVLink bridges'
                               #     /uavN/arrived_step) to reach their cells
     arrival_timeout_s: 30.0   # [s] then go on without the vehicles not there yet
+    chaining: waves           # [-] strict | waves: wait only for the UAVs that can interact
+    wave_rule: greedy         # [-] greedy (any policy-node backend) | local (expert, onnx, random)
+    pack_state: true          # [-] /swarm/state with bit grids and paths as moves

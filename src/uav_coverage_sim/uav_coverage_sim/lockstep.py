@@ -48,6 +48,7 @@ class Round:
         self.max_retries = max_retries
         self.intents: dict[int, Cell] = {}
         self.attempts: dict[int, int] = {}
+        self.fingerprints: dict[int, int] = {}   # first intent's plan fingerprint per UAV
         self.awaiting: set[int] = set(self.order)
         self.missing: set[int] = set()
         self.rejected: set[int] = set()
@@ -56,8 +57,9 @@ class Round:
         self.phase = "collect"
 
     # ----------------------------------------------------------------- input
-    def offer(self, uav_id: int, step: int, cell: Cell, attempt: int) -> str:
-        """Take an intent. Returns ``accepted``, ``stale`` (for another step), ``unknown`` (not
+    def offer(self, uav_id: int, step: int, cell: Cell, attempt: int,
+              plan_fingerprint: int = 0) -> str:
+        """Take an intent (and, from a UAV's first one, its plan fingerprint). Returns ``accepted``, ``stale`` (for another step), ``unknown`` (not
         an alive UAV of this step), or ``ignored`` (not awaited now: a late first intent of a
         UAV reported missing, a repeat, or an old attempt)."""
         if step != self.step:
@@ -70,6 +72,7 @@ class Round:
             return "ignored"
         self.intents[uav_id] = (int(cell[0]), int(cell[1]))
         self.attempts[uav_id] = int(attempt)
+        self.fingerprints.setdefault(uav_id, int(plan_fingerprint))
         self.awaiting.discard(uav_id)
         return "accepted"
 

@@ -9,6 +9,7 @@ Frames: everything is in ``map``; a cell ``(x, y)`` spans ``[x, x+1) x [y, y+1)`
 from __future__ import annotations
 
 import colorsys
+import dataclasses
 from array import array
 from typing import Iterable
 
@@ -21,6 +22,7 @@ from uav_coverage_msgs.msg import AgentState, AgentStates, MissionStatus, Reject
 from visualization_msgs.msg import Marker, MarkerArray
 
 from uav_coverage_core.world.grid import cell_index
+from uav_coverage_core.planners.waves import flatten
 from uav_coverage_core.world.msg_codec import states_fields
 from uav_coverage_core.world.reasons import REASON_CODES
 from uav_coverage_core.world.world import World
@@ -35,13 +37,17 @@ def header(stamp: Time) -> Header:
     return Header(stamp=stamp, frame_id=FRAME)
 
 
-def agent_states(world: World, stamp: Time, deciding: bool = True) -> AgentStates:
+def agent_states(world: World, stamp: Time, deciding: bool = True, packed: bool = True,
+                 waits=None, plan_epoch: int = 0, snap=None) -> AgentStates:
     """The swarm at ``world.step``. ``deciding=False`` (the mission is over) sends an empty
-    ``decision_order``: nobody decides at a final step."""
+    ``decision_order``: nobody decides at a final step. ``packed``: bit grids and paths as
+    moves (``msg_codec``); ``waits``: the decision waves' wait lists ({uav: earlier uavs}; None:
+    strict chaining, no lists); ``plan_epoch`` [step]; ``snap``: the world's snapshot if made."""
     dead = [{"id": u.id, "x": u.cell[0], "y": u.cell[1], "radius": u.radius, "alive": False,
              "path": [cell_index(c, world.width) for c in u.path]}
             for u in world.uavs.values() if not u.alive]
-    fields = states_fields(world.snapshot(), dead)
+    snap = world.snapshot() if snap is None else snap
+    fields = states_fields(dataclasses.replace(snap, plan_epoch=int(plan_epoch)), dead, packed)
     msg = AgentStates()
     msg.header = header(stamp)
     msg.step = int(fields["step"])
@@ -52,6 +58,7 @@ def agent_states(world: World, stamp: Time, deciding: bool = True) -> AgentState
         s.id, s.x, s.y, s.radius, s.alive = (int(a["id"]), int(a["x"]), int(a["y"]),
                                               int(a["radius"]), bool(a["alive"]))
         s.path = array("i", a["path"])
+        s.moves = array("b", np.asarray(a["moves"], np.int8).tobytes())
         agents.append(s)
     msg.agents = agents
     msg.width, msg.height = int(fields["width"]), int(fields["height"])
@@ -59,6 +66,11 @@ def agent_states(world: World, stamp: Time, deciding: bool = True) -> AgentState
     msg.obstacles = array("B", np.ascontiguousarray(fields["obstacles"], np.uint8).tobytes())
     msg.covered = array("B", np.ascontiguousarray(fields["covered"], np.uint8).tobytes())
     msg.coverage_history = array("f", np.asarray(fields["coverage_history"], np.float32).tobytes())
+    msg.packed = bool(fields["packed"])
+    msg.plan_epoch = int(fields["plan_epoch"])
+    if waits is not None and deciding:
+        counts, flat = flatten(fields["decision_order"], waits)
+        msg.wait_count, msg.wait_for = array("I", counts), array("I", flat)
     return msg
 
 
@@ -87,9 +99,9 @@ def coverage_grid(world: World, stamp: Time, cell_size_m: float) -> OccupancyGri
 
 
 def mission_status(world: World, stamp: Time, missing: Iterable[int], rejected: Iterable[int],
-                   round_time_ms: float) -> MissionStatus:
-    """Progress at ``world.step``; ``missing``/``rejected``/``round_time_ms`` are of the round
-    that led here (empty and 0 at step 0)."""
+                   round_time_ms: float, plan_disagreements: int = 0) -> MissionStatus:
+    """Progress at ``world.step``; ``missing``/``rejected``/``round_time_ms`` and
+    ``plan_disagreements`` are of the round that led here (empty and 0 at step 0)."""
     s = MissionStatus()
     s.header = header(stamp)
     s.step = int(world.step)
@@ -103,6 +115,7 @@ def mission_status(world: World, stamp: Time, missing: Iterable[int], rejected: 
     s.missing = array("I", sorted(missing))
     s.rejected = array("I", sorted(rejected))
     s.round_time_ms = float(round_time_ms)
+    s.plan_disagreements = int(plan_disagreements)
     return s
 
 

@@ -27,6 +27,7 @@ from uav_coverage_ros.run import run_node
 MISSION_TOPICS = {
     "/swarm/state": ("uav_coverage_msgs/msg/AgentStates", False),
     "/swarm/intents": ("uav_coverage_msgs/msg/Intent", False),
+    "/swarm/intent_values": ("uav_coverage_msgs/msg/Intent", False),
     "/swarm/status": ("uav_coverage_msgs/msg/MissionStatus", False),
     "/occupancy": ("nav_msgs/msg/OccupancyGrid", True),
     "/coverage": ("nav_msgs/msg/OccupancyGrid", True),

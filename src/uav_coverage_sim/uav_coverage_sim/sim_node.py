@@ -15,6 +15,15 @@ seconds.
 
 Topic names are absolute: the simulator serves the whole swarm. Rules live in the core
 (``World``) and in ``lockstep.Round``; this file only wires them to ROS.
+
+Chaining (``chaining``): ``strict`` has every UAV wait for all before it in the decision order;
+``waves`` (default) puts per UAV in the state the earlier UAVs whose claims can change its
+decision (``planners.waves``, rule ``wave_rule``: ``greedy`` is safe for every policy-node
+backend, ``local`` for expert, student and random only), so UAVs far apart decide at once
+with the same result. Each intent carries the fingerprint of the sender's onboard lane plan;
+the status counts those of a round that are not the most common one (``plan_disagreements``)
+and, when any are, the next state moves ``plan_epoch`` so every node plans anew from it.
+The state goes out packed (``pack_state``: bit grids, paths as moves) and latched.
 """
 from __future__ import annotations
 
@@ -33,6 +42,8 @@ from nav_msgs.msg import OccupancyGrid
 from uav_coverage_msgs.msg import AgentStates, Intent, MissionStatus, Rejection
 from visualization_msgs.msg import MarkerArray
 
+from uav_coverage_core.planners.plan_tracker import disagreements
+from uav_coverage_core.planners.waves import RULES, wait_lists
 from uav_coverage_core.world.world import World
 from uav_coverage_ros import qos
 from uav_coverage_ros.events import NO_PUB_EVENTS, NO_SUB_EVENTS
@@ -77,10 +88,18 @@ PARAMS = (
           "reached its cell (/uavN/arrived_step of its MAVLink bridge)"),
     Param("arrival_timeout_s", 30.0, "s", "with wait_for_arrival: go on without the vehicles "
           "not there this long after the state went out", 0.1, 3600.0),
+    Param("chaining", "waves", "-", "strict: every UAV waits for all before it; waves: only "
+          "for those whose claims can change its decision (the same decisions)",
+          choices=("strict", "waves")),
+    Param("wave_rule", "greedy", "-", "with waves, the reach rule: greedy (safe for every "
+          "policy-node backend), local (expert, onnx/student, random only), strict",
+          choices=RULES),
+    Param("pack_state", True, "-", "send /swarm/state with bit grids and paths as moves "
+          "(false: a byte per cell and index paths, as older versions)"),
 )
 
-# QoS (uav_coverage_ros.qos): maps latched (REP-2003) so a late joiner gets the latest grid.
-RELIABLE, LATCHED, INTENTS = qos.RELIABLE, qos.LATCHED, qos.INTENTS
+# QoS (uav_coverage_ros.qos): maps and the state latched (REP-2003) so a late joiner gets them.
+RELIABLE, LATCHED, INTENTS, STATE = qos.RELIABLE, qos.LATCHED, qos.INTENTS, qos.STATE_PUB
 STATUS_FILE_PERIOD_S = 0.1   # [s] the status file is rewritten at most this often (and at the end)
 
 
@@ -113,7 +132,7 @@ class SimNode(Node):
         self.requests = requests
         self.finished = False          # main() stops spinning once set (after linger_s)
         pub = self._publisher
-        self.state_pub = pub(AgentStates, STATE_TOPIC, RELIABLE)
+        self.state_pub = pub(AgentStates, STATE_TOPIC, STATE)
         self.status_pub = pub(MissionStatus, STATUS_TOPIC, RELIABLE)
         self.occ_pub = pub(OccupancyGrid, "/occupancy", LATCHED)
         self.cov_pub = pub(OccupancyGrid, "/coverage", LATCHED)
@@ -138,6 +157,8 @@ class SimNode(Node):
         self.prev_missing: set[int] = set()
         self.prev_rejected: set[int] = set()
         self.deadline = self.create_timer(self.p["intent_deadline_s"], self._on_deadline)
+        self.prev_disagreements = 0
+        self.plan_epoch = 0            # the step every onboard plan was last asked to restart at
         self.deadline.cancel()
         self.once = None               # one-shot timer (step period, linger)
         self.last_markers_t = float("-inf")   # perf_counter [s] of the last marker array
@@ -192,7 +213,12 @@ class SimNode(Node):
         w = self.world
         stamp = self.get_clock().now().to_msg()
         done = w.done
-        self.state_pub.publish(messages.agent_states(w, stamp, deciding=not done))
+        snap = dataclasses.replace(w.snapshot(), plan_epoch=self.plan_epoch)
+        waits = (wait_lists(snap, self.p["wave_rule"])
+                 if self.p["chaining"] == "waves" and not done else None)
+        self.state_pub.publish(messages.agent_states(w, stamp, deciding=not done,
+                                                     packed=self.p["pack_state"], waits=waits,
+                                                     plan_epoch=self.plan_epoch, snap=snap))
         now = time.perf_counter()
         if self.last_state_t is not None:
             self.round_time_ms = (now - self.last_state_t) * 1e3
@@ -201,7 +227,7 @@ class SimNode(Node):
             self.round = Round(w, self.p["max_retries"])
             self.deadline.reset()
         status = messages.mission_status(w, stamp, self.prev_missing, self.prev_rejected,
-                                         self.round_time_ms)
+                                         self.round_time_ms, self.prev_disagreements)
         self.status_pub.publish(status)
         if self.last_obstacles is None or (self.last_obstacles != w.obstacles).any():
             self.occ_pub.publish(messages.occupancy_grid(w, stamp, self.p["cell_size_m"]))
@@ -226,7 +252,7 @@ class SimNode(Node):
         except ValueError as e:
             self.get_logger().warning(f"/swarm/intents: {e}", throttle_duration_sec=5.0)
             return
-        verdict = r.offer(k.uav_id, k.step, (k.x, k.y), k.attempt)
+        verdict = r.offer(k.uav_id, k.step, (k.x, k.y), k.attempt, k.plan_fingerprint)
         if verdict == "stale":
             self._send_rejection(stale_conflict(k.uav_id, k.step, (k.x, k.y), k.attempt, r.step),
                                  k.step)
@@ -286,6 +312,12 @@ class SimNode(Node):
         self.world.apply(r.moves())
         self.prev_missing, self.prev_rejected = set(r.missing), set(r.rejected)
         self.round = None
+        self.prev_disagreements = disagreements(r.fingerprints.values())
+        if self.prev_disagreements:
+            self.plan_epoch = self.world.step
+            self.get_logger().warning(
+                f"step {r.step}: {self.prev_disagreements} onboard plan(s) disagreed with the "
+                f"swarm's; every node plans anew from step {self.plan_epoch}")
         if not self.world.done:
             self._serve_requests()
         else:
@@ -348,7 +380,7 @@ class SimNode(Node):
         data = {"step": s.step, "coverage": s.coverage, "threshold": s.threshold,
                 "reached": s.reached, "done": s.done, "steps_to_threshold": s.steps_to_threshold,
                 "alive": list(s.alive), "missing": list(s.missing), "rejected": list(s.rejected),
-                "round_time_ms": s.round_time_ms}
+                "round_time_ms": s.round_time_ms, "plan_disagreements": s.plan_disagreements}
         tmp = f"{path}.tmp"
         with open(tmp, "w") as f:
             json.dump(data, f)

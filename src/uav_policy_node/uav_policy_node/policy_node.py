@@ -3,11 +3,13 @@
 Runs in its UAV's namespace (``-r __ns:=/uav3``); its own topic ``rejection`` is relative, so
 it resolves to ``/uav3/rejection``. The swarm-wide bus is absolute on purpose: every UAV must
 hear the same ``/swarm/state`` and share one sequencing topic ``/swarm/intents``, whatever its
-namespace. On a state for step t it decides at once if it is first in the decision order, else
-once the intents of the UAVs ahead of it for t are in or ``intent_deadline_s`` has passed
-since the state arrived (``uav_coverage_core.planners.chain.IntentChain``), and publishes its
-``Intent`` with the values of every candidate. On a ``Rejection`` of its current attempt it
-decides again without the blocked cells.
+namespace. On a state for step t it decides at once if it waits for nobody, else once the
+intents of the UAVs it waits for are in (all ahead of it in the decision order, or with
+decision waves the state's wait list for its UAV) or ``intent_deadline_s`` has passed since
+the state arrived (``uav_coverage_core.planners.chain.IntentChain``), and publishes its
+``Intent`` (the cell and the fingerprint of its onboard plan; the candidates' values only on
+``/swarm/intent_values`` and only with ``publish_values``, to keep the radio link small). On a
+``Rejection`` of its current attempt it decides again without the blocked cells.
 """
 from __future__ import annotations
 
@@ -24,7 +26,7 @@ from uav_coverage_ros import qos
 from uav_coverage_ros.events import NO_PUB_EVENTS, NO_SUB_EVENTS
 from uav_coverage_ros.intent_cdr import read_intent
 from uav_coverage_ros.intent_msg import intent_msg
-from uav_coverage_ros.names import INTENT_TOPIC, REJECTION, STATE_TOPIC
+from uav_coverage_ros.names import INTENT_TOPIC, INTENT_VALUES_TOPIC, REJECTION, STATE_TOPIC
 from uav_coverage_ros.params import Param, ParamError, declare_all
 from uav_coverage_ros.run import run_node
 
@@ -46,6 +48,8 @@ PARAMS = (
           "which waits for the state subscriptions, starts no round before every node hears "
           "this UAV's intents; 0: at once", 0, 1000),
     Param("start_timeout_s", 30.0, "s", "subscribe anyway after this long", 0.0, 600.0),
+    Param("publish_values", False, "-", "also publish each intent with every candidate's value "
+          "on /swarm/intent_values (for recording training data; off: less radio)"),
     Param("state_timeout_s", STATE_TIMEOUT_S, "s", "log a warning when no /swarm/state came "
           "for this long during the mission (the node keeps waiting); 0: never", 0.0, 3600.0),
 )
@@ -72,6 +76,9 @@ class PolicyNode(Node):
         self.times_ms: list[float] = []
         self.intent_pub = self.create_publisher(Intent, INTENT_TOPIC, INTENT_QOS,
                                                 event_callbacks=NO_PUB_EVENTS)
+        self.values_pub = (self.create_publisher(Intent, INTENT_VALUES_TOPIC, INTENT_QOS,
+                                                 event_callbacks=NO_PUB_EVENTS)
+                           if self.p["publish_values"] else None)
         # raw: only step, id, cell and attempt are read (intent_cdr), not every candidate's value
         self.create_subscription(Intent, INTENT_TOPIC, self._on_intent, INTENT_QOS, raw=True,
                                  event_callbacks=NO_SUB_EVENTS)
@@ -140,8 +147,10 @@ class PolicyNode(Node):
         if choice is None:
             return
         self.timer.cancel()
-        msg = intent_msg(choice, self.uav_id, self.get_clock().now().to_msg())
-        self.intent_pub.publish(msg)
+        stamp = self.get_clock().now().to_msg()
+        self.intent_pub.publish(intent_msg(choice, self.uav_id, stamp, values=False))
+        if self.values_pub is not None:
+            self.values_pub.publish(intent_msg(choice, self.uav_id, stamp))
         self.times_ms.append(choice.decision_time_ms)
         self.get_logger().debug(f"step {choice.step} attempt {choice.attempt}: -> "
                                 f"{choice.decision.cell} in {choice.decision_time_ms:.2f} ms")

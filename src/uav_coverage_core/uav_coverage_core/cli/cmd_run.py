@@ -109,6 +109,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     from ..teacher.factory import TEACHER_BACKENDS
 
+    parser.add_argument("--record-values", action="store_true",
+                        help="with --ros: the policy nodes also publish every candidate's value "
+                             "(/swarm/intent_values) so the bag can train a student; off, the "
+                             "drones' intents carry only their cell (less radio)")
     llm = parser.add_argument_group("the live teacher (--policy llm)")
     llm.add_argument("--llm-backend", choices=TEACHER_BACKENDS, default=None,
                      help="who teaches: gemini (default), openai (an OpenAI-compatible "

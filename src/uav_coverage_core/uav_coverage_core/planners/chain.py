@@ -1,7 +1,9 @@
 """Intent chaining for one UAV, ROS-free (the paper's footnote 1).
 
 At step t the UAVs decide in the state's ``decision_order``. The first decides at once; the
-k-th decides once it holds the intents of the k-1 before it for step t, or once
+k-th decides once it holds the intents of the k-1 before it for step t (strict chaining), or
+with decision waves only those of its wait list in the state (``wait_count`` / ``wait_for``,
+``planners.waves``: the earlier UAVs whose claims can change its decision), or once
 ``deadline_s`` has passed since the state arrived, with what it has. The cells claimed by the
 intents it holds are never picked (``planners.base.decide_one``). After a rejection it decides
 again with the rejection's blocked cells excluded. The policy node (one chain) and the teacher
@@ -18,6 +20,8 @@ from ..world.grid import Cell
 from ..world.msg_codec import snapshot_from_states
 from ..world.snapshot import Snapshot
 from .base import Decision, Planner, decide_one
+from .plan_tracker import plan_fingerprint
+from .waves import wait_list_of
 
 KEEP_STEPS = 3   # intents are kept for this many steps back (they may arrive before the state)
 
@@ -30,13 +34,17 @@ class Choice:
     attempt: int
     decision: Decision
     decision_time_ms: float
+    plan_fingerprint: int = 0       # the onboard lane plan decided on (0: the backend has none)
 
 
 class IntentChain:
-    """The chaining state of UAV ``uav_id`` deciding with ``planner``."""
+    """The chaining state of UAV ``uav_id`` deciding with ``planner``. ``waves``: wait only for
+    the state's wait list of this UAV (strict chaining when the state has none); False:
+    always for every UAV before it (a decider that reads every earlier move, the LLM)."""
 
-    def __init__(self, uav_id: int, planner: Planner, deadline_s: float):
+    def __init__(self, uav_id: int, planner: Planner, deadline_s: float, waves: bool = True):
         self.uav_id = uav_id
+        self.waves = waves
         self.planner = planner
         self.deadline_s = deadline_s
         self.msg = None                    # the AgentStates of the step being decided
@@ -45,7 +53,7 @@ class IntentChain:
         self._snap: Optional[Snapshot] = None
         self.state_t = 0.0                 # monotonic [s] when the state arrived
         self.waiting = False               # a state is in and this UAV has not decided yet
-        self.before: tuple[int, ...] = ()  # UAVs ahead of it in the order of this step
+        self.before: tuple[int, ...] = ()  # UAVs it waits for (ahead of it in the order)
         self.attempt = 0
         self.intents: dict[int, dict[int, tuple[Cell, int]]] = {}  # step -> uav -> (cell, attempt)
 
@@ -61,7 +69,11 @@ class IntentChain:
             return None
         self.msg, self.step, self.order, self._snap = msg, step, tuple(order), None
         self.state_t = time.monotonic() if now is None else now
-        self.before = tuple(order[:order.index(self.uav_id)])
+        if self.waves:
+            self.before = wait_list_of(order, getattr(msg, "wait_count", ()),
+                                       getattr(msg, "wait_for", ()), self.uav_id)
+        else:
+            self.before = tuple(order[:order.index(self.uav_id)])
         self.attempt = 0
         self.waiting = True
         return self._maybe_decide(self.state_t)
@@ -121,17 +133,24 @@ class IntentChain:
         return self._decide()
 
     def claimed(self) -> dict[int, Cell]:
-        """The cells claimed at this step by the other UAVs' intents, in decision order (the
-        UAVs ahead, and any behind that decided already after a missed deadline)."""
+        """The cells claimed at this step by the other UAVs' intents, in decision order: the
+        UAVs ahead, and any behind that decided already after a missed deadline (one that
+        should have waited for this UAV). A UAV behind that does not wait for this one (it
+        decided in an earlier wave) is left out, as strict chaining would not have it yet."""
         have = self.intents.get(self.step, {})
-        return {u: have[u][0] for u in self.order if u in have and u != self.uav_id}
+        k = self.order.index(self.uav_id)
+        counts = getattr(self.msg, "wait_count", ()) if self.waves else ()
+        flat = getattr(self.msg, "wait_for", ()) if self.waves else ()
+        return {u: have[u][0] for i, u in enumerate(self.order)
+                if u in have and u != self.uav_id
+                and (i < k or self.uav_id in wait_list_of(self.order, counts, flat, u))}
 
     def _decide(self, extra_blocked=()) -> Choice:
         self.waiting = False
         t0 = time.perf_counter()
         decision = decide_one(self.planner, self.snap, self.uav_id, self.claimed(), extra_blocked)
         ms = (time.perf_counter() - t0) * 1e3
-        return Choice(self.step, self.attempt, decision, ms)
+        return Choice(self.step, self.attempt, decision, ms, plan_fingerprint(self.planner))
 
     def _prune(self, step: int) -> None:
         for s in [s for s in self.intents if s < step - KEEP_STEPS or s > step + KEEP_STEPS]:

@@ -41,6 +41,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
 
+from ..planners.waves import STRICT, rule_for
+
 # re-exported: callers (tests, the teacher and MAVLink runs) import these from here
 from .ros_processes import (DOMAIN_IDS, LOCK_DIR, Domain, NodeProcess,  # noqa: F401
                             RosMissionError, node_command, pick_domain, ros_value, signals_raise,
@@ -81,6 +83,7 @@ class RosMission:
     step_period_s: float = 0.0
     linger_s: float = -1.0
     record: bool = True
+    record_values: bool = False            # policy nodes publish /swarm/intent_values (training)
     sim_params: dict = field(default_factory=dict)
     policy_params: dict = field(default_factory=dict)
     teacher_params: Optional[dict] = None  # set: one teacher node instead of the policy nodes
@@ -153,7 +156,10 @@ class RosMission:
         for uid, argv in self.bridges:
             self._start_cmd(f"bridge{uid}", argv)
         n_subs += len(self.bridges) + (1 if self.record else 0)
-        sim = {"scenario": str(self.scenario_path), "intent_deadline_s": float(self.deadline_s),
+        # decision waves with the narrowest reach rule the deciders need (planners.waves)
+        rule = rule_for([self.policy if self.teacher_params is None else "llm"])
+        sim = {"chaining": "strict" if rule == STRICT else "waves", "wave_rule": rule,
+               "scenario": str(self.scenario_path), "intent_deadline_s": float(self.deadline_s),
                "max_retries": int(self.max_retries), "step_period_s": float(self.step_period_s),
                "linger_s": float(self.linger_s), "status_file": str(self.status_path),
                "wait_for_subscribers": n_subs, "wait_for_publishers": n_pubs, **self.sim_params}
@@ -211,7 +217,8 @@ class RosMission:
         # its intents must reach every policy node, the simulator and the recorder first
         hearers = len(set(self.uav_ids) | {int(uid)}) + 1 + (1 if self.record else 0)
         params = {"uav_id": int(uid), "backend": self.policy, "intent_deadline_s": float(wait),
-                  "wait_for_subscribers": hearers, **self.policy_params}
+                  "wait_for_subscribers": hearers, "publish_values": bool(self.record_values),
+                  **self.policy_params}
         self.killed.discard(f"uav{uid}")
         return self._start(f"uav{uid}", "uav_policy_node", "policy_node",
                            namespace=f"/uav{uid}", params=params)
@@ -330,7 +337,8 @@ def mission_of(args, flown: Path, out: Path, ids: tuple[int, ...]) -> RosMission
             from .mission import ARRIVAL_TIMEOUT_S
             extra["sim_params"] = {"wait_for_arrival": True,
                                    "arrival_timeout_s": ARRIVAL_TIMEOUT_S}
-    return RosMission(flown, out, policy=args.policy, uav_ids=ids, **extra)
+    return RosMission(flown, out, policy=args.policy, uav_ids=ids,
+                      record_values=bool(getattr(args, "record_values", False)), **extra)
 
 
 def run_ros_mission(args) -> int:

@@ -106,7 +106,7 @@ def snapshot_from_states(msg) -> Snapshot:
     # float32 on the wire: keep the history as the message holds it so both sides agree
     history = tuple(float(c) for c in np.asarray(msg.coverage_history, dtype=np.float32))
     return Snapshot(int(msg.step), w, h, float(np.float32(msg.threshold)), obstacles, covered,
-                    tuple(agents), history, int(getattr(msg, "plan_epoch", 0)))
+                    tuple(agents), history, plan_epoch=int(getattr(msg, "plan_epoch", 0)))
 
 
 def snapshot_roundtrip(snap: Snapshot, packed: bool = False) -> Snapshot:
