@@ -1,0 +1,118 @@
+"""Decision waves and plan agreement over ROS, with real nodes in separate processes on real DDS
+(a domain of the test's own, LOCALHOST discovery):
+
+- the same scenario flown with ``chaining:=strict`` and ``chaining:=waves`` (greedy, the rule
+  with the far-field term) gives the same trajectories, and the waves' states do let UAVs
+  skip UAVs ahead of them;
+- a student policy node killed mid-mission and restarted makes its lane plan from the state
+  it finds: its fingerprint disagrees for a round, the simulator counts it and moves the
+  plan epoch, and from then on every intent carries the same fingerprint (0 disagreements),
+  tau is reached with 0 violations.
+"""
+import signal
+import time
+
+import pytest
+from rosbags.highlevel import AnyReader
+
+from uav_coverage_core.bags.reader import read_mission
+from uav_coverage_core.bags.typestore import mission_typestore
+from uav_coverage_core.planners.student import default_model_path
+from uav_coverage_core.runner.ros_mission import RosMission, pick_domain
+from uav_coverage_core.runner.ros_summary import summary_from_bag
+from uav_coverage_core.scenario.loader import load_scenario
+
+TEST_DOMAINS = range(170, 180)   # lock files keep concurrent runs apart
+
+
+def scenario_file(folder, side, uavs, max_steps=150, seed=3):
+    lines = [f"name: waves-{side}", f"seed: {seed}", f"grid: {{width: {side}, height: {side}}}",
+             "threshold: 0.99", f"max_steps: {max_steps}", "obstacles:",
+             "  static: [[10, 10], [10, 11], [11, 10]]", "uavs:"]
+    lines += [f"  - {{id: {u}, radius: {r}, start: [{x}, {y}]}}"
+              for u, (x, y, r) in uavs.items()]
+    path = folder / "scenario.yaml"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.fixture
+def domain():
+    d = pick_domain({}, ids=TEST_DOMAINS)
+    yield d
+    d.release()
+
+
+def _fly(sc, out, domain, **kw):
+    mission = RosMission(sc, out, uav_ids=tuple(kw.pop("uav_ids")), domain=domain, **kw)
+    with mission:
+        mission.start()
+        mission.wait_done(150)
+        time.sleep(0.3)
+    return mission
+
+
+def _raw(bag, topic):
+    with AnyReader([bag], default_typestore=mission_typestore()) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        return [reader.deserialize(d, c.msgtype) for c, _, d in reader.messages(conns)]
+
+
+def test_waves_fly_the_strict_mission_over_ros(tmp_path, domain):
+    uavs = {0: (0, 0, 1), 1: (31, 0, 2), 2: (0, 31, 1), 3: (31, 31, 1), 4: (16, 16, 1)}
+    sc = scenario_file(tmp_path, 32, uavs)
+    runs = {}
+    for chaining in ("strict", "waves"):
+        m = _fly(sc, tmp_path / chaining, domain, uav_ids=uavs, policy="greedy",
+                 sim_params={"chaining": chaining})
+        runs[chaining] = (m, summary_from_bag(m.bag_dir, load_scenario(sc), "greedy"))
+    (ms, strict), (mw, waves) = runs["strict"], runs["waves"]
+    for s in (strict, waves):
+        assert s["reached"] and not s["ros"]["missing"], s["ros"]
+        assert all(v == 0 for v in s["violations"].values())
+    assert waves["trajectories"] == strict["trajectories"]
+    assert waves["steps"] == strict["steps"]
+    # strict states carry no lists; in waves, UAVs far apart skip the ones ahead of them
+    assert all(len(m.wait_count) == 0 for m in _raw(ms.bag_dir, "/swarm/state"))
+    states = [m for m in _raw(mw.bag_dir, "/swarm/state") if len(m.decision_order)]
+    skipped = sum(k - int(c) for m in states for k, c in enumerate(m.wait_count))
+    assert skipped > len(states), skipped       # more than one skipped UAV a round on average
+
+
+@pytest.mark.skipif(not default_model_path().exists(), reason="no shipped student model")
+def test_restarted_student_node_agrees_with_the_others_plans(tmp_path, domain):
+    uavs = {0: (0, 0, 1), 1: (23, 0, 2), 2: (0, 23, 1), 3: (23, 23, 2)}
+    sc = scenario_file(tmp_path, 24, uavs, seed=4)
+    mission = RosMission(sc, tmp_path / "run", uav_ids=tuple(uavs), policy="student",
+                         deadline_s=1.0, step_period_s=0.2, domain=domain)
+    with mission:
+        mission.start()
+        mission.wait_until(lambda s: s["step"] >= 3, 60, "step 3")
+        mission.kill("uav2", signal.SIGKILL)
+        seen = mission.wait_until(lambda s: 2 in s["missing"], 15, "UAV 2 reported missing")
+        mission.start_policy(2)
+        back = mission.wait_until(lambda s: s["step"] > seen["step"] and not s["missing"], 40,
+                                  "UAV 2 back in the rounds")
+        mission.wait_done(120)
+        time.sleep(0.3)
+    rec = read_mission(mission.bag_dir)
+    s = summary_from_bag(mission.bag_dir, load_scenario(sc), "student")
+    assert s["reached"] and all(v == 0 for v in s["violations"].values())
+    prints: dict[int, dict[int, int]] = {}
+    for msg in _raw(mission.bag_dir, "/swarm/intents"):
+        if msg.attempt == 0:
+            prints.setdefault(int(msg.step), {})[int(msg.uav_id)] = int(msg.plan_fingerprint)
+    assert all(f != 0 for per in prints.values() for f in per.values())
+    statuses = {m.step: int(m.status.plan_disagreements) for m in rec.steps if m.status}
+    before = [t for t in prints if t < seen["step"] - 1]
+    assert before and all(len(set(prints[t].values())) == 1 for t in before)
+    # the restarted node's first rounds: its fresh plan disagrees, the simulator counts it
+    rejoined = min(t for t in prints if t >= seen["step"] and 2 in prints[t])
+    assert len(set(prints[rejoined].values())) == 2 and statuses[rejoined + 1] == 1
+    # one round later every node plans anew from the state's epoch: all agree to the end
+    after = [t for t in prints if t > rejoined]
+    assert after and all(len(set(prints[t].values())) == 1 for t in after), \
+        {t: prints[t] for t in after}
+    assert all(statuses[t + 1] == 0 for t in after if t + 1 in statuses)
+    assert int(rec.steps[rejoined + 1].states.plan_epoch) == rejoined + 1
+    assert back["step"] > seen["step"]
