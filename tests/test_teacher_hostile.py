@@ -31,7 +31,7 @@ def snapshot():
     return World(sc).snapshot()
 
 
-def backend(server, timeout_s=0.5, retry=FAST):
+def backend(server, timeout_s=5.0, retry=FAST):   # generous: the machine may be loaded
     if server.api == "gemini":
         return GeminiBackend(api_key=KEY, base_url=server.url, timeout_s=timeout_s, retry=retry)
     return OpenAIBackend("local", api_key=KEY, base_url=server.url, timeout_s=timeout_s,
@@ -250,7 +250,9 @@ def test_a_headless_mission_against_a_garbage_server_flies_on_the_fallback(
         rc = main(["run", "--scenario", str(scenario), "--policy", "llm", "--llm-backend", api,
                    "--llm-model", "m", "--llm-base-url", server.url, "--out",
                    str(tmp_path / "o"), "--quiet"])
-    assert rc == 0, capsys.readouterr().err
+    printed = capsys.readouterr()
+    assert rc == 0, printed.err
+    assert "the circuit breaker opened 1 time and the fallback decided" in printed.out
     data = json.loads((tmp_path / "o" / "summary.json").read_text())
     t = data["teacher"]
     assert data["reached"] and sum(data["violations"].values()) == 0

@@ -57,7 +57,11 @@ def teacher_line(t: dict) -> str:
             f"({t.get('cache_hits', 0)} cached), {t.get('input_tokens', 0)} input + "
             f"{t.get('output_tokens', 0)} output tokens, ${t.get('dollars', 0.0):.4f}, "
             f"{t.get('seconds', 0.0):.1f} s; {t.get('fallbacks', 0)} fallbacks, "
-            f"{t.get('corrections', 0)} corrections")
+            f"{t.get('corrections', 0)} corrections"
+            + (f"; the circuit breaker opened {t['breaker_openings']} time"
+               f"{'s' if t['breaker_openings'] != 1 else ''} and the fallback "
+               f"decided {t.get('breaker_open_decisions', 0)} decisions without asking"
+               if t.get("breaker_openings") else ""))
 
 
 def report_line(data: dict) -> str:

@@ -69,20 +69,21 @@ def _scan(text: str) -> tuple[int, list[tuple[int, int]]]:
     opens: list[int] = []
     spans: list[tuple[int, int]] = []
     for m in _TOKEN.finditer(text):
-        ch = text[m.start()]
-        if ch == '"':
-            continue
-        if ch in "[{":
+        start = m.start()
+        ch = text[start]
+        if ch == "{" or ch == "[":
             depth += 1
-            deepest = max(deepest, depth)
-            if deepest > MAX_DEPTH:
-                return deepest, []
+            if depth > deepest:
+                deepest = depth
+                if deepest > MAX_DEPTH:
+                    return deepest, []
             if ch == "{":
-                opens.append(m.start())
-        else:
-            depth = max(0, depth - 1)
+                opens.append(start)
+        elif ch != '"':
+            if depth:
+                depth -= 1
             if ch == "}" and opens:
-                spans.append((opens.pop(), m.end()))
+                spans.append((opens.pop(), start + 1))
     spans.sort()
     return deepest, spans
 
