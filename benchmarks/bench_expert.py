@@ -12,9 +12,13 @@ move by the expert's own formula on the student's encoded features (``gain_uncla
 rate * plan_steps * 10``: what a one-step network with these inputs could reach if it learned
 that formula exactly); for each, the geometric means against the lower bound, the expert and
 greedy (the student targets: <= 1.05x the expert, <= 0.85x greedy, <= 1.8x the bound).
+``--zero NAME [NAME ...]`` (with ``--model``) also flies, per action feature NAME (e.g.
+``plan_steps``, ``compactness``), the same student with that input set to 0 for every
+candidate: what the network makes of the rest (the ablation table of ``models/README.md``).
 
     PYTHONPATH=src/uav_coverage_core python benchmarks/bench_expert.py --starts 20 \
-        [--model models/student.onnx] [--feature-bound] [--json OUT]
+        [--model models/student.onnx [--zero plan_steps compactness]] [--feature-bound] \
+        [--json OUT]
 """
 from __future__ import annotations
 
@@ -54,6 +58,26 @@ class FeatureBound(Planner):
         v = (a[:, ACTION_NAMES.index("gain_unclaimed")] * (2 * r + 1) ** 2
              - step_rate(r) * a[:, ACTION_NAMES.index("plan_steps")] * PLAN_NORM)
         return ActionValues(uav_id, f.cells, tuple(v.tolist()), ("",) * len(f.cells), self.name)
+
+
+def zeroed_student(model: str, feature: str) -> Planner:
+    """The student of ``model`` with action feature ``feature`` zeroed for every candidate."""
+    from uav_coverage_core.features.batch import collate
+    from uav_coverage_core.planners.student import StudentPlanner
+
+    col = ACTION_NAMES.index(feature)
+
+    class Zeroed(StudentPlanner):
+        name = f"student_no_{feature}"
+
+        def encode_inputs(self, snap, uav_id, claimed, plan=None):
+            steps = plan.costs(snap, uav_id) if plan is not None else None
+            f = encode(snap, uav_id, claimed, steps)
+            f.actions[:, col] = 0.0
+            batch = collate([f])
+            return batch.inputs(), batch.cells[0]
+
+    return Zeroed(model, watch=False)
 
 
 def fly(planner, scenario) -> dict:
@@ -138,6 +162,8 @@ def main(argv=None) -> int:
     ap.add_argument("--rows", type=int, nargs="*", help="only these Table III rows (0..6)")
     ap.add_argument("--max-steps", type=int, default=300)
     ap.add_argument("--model", metavar="PATH", help="also fly this student (.onnx)")
+    ap.add_argument("--zero", nargs="+", default=[], metavar="NAME", choices=ACTION_NAMES,
+                    help="with --model: also fly the student with this action feature zeroed")
     ap.add_argument("--feature-bound", action="store_true",
                     help="also fly the expert's formula on the student's encoded features")
     ap.add_argument("--json", metavar="OUT", help="also write the figures to this JSON file ('-': stdout)")
@@ -149,6 +175,10 @@ def main(argv=None) -> int:
         from uav_coverage_core.planners.student import StudentPlanner
 
         extra["student"] = StudentPlanner(args.model, watch=False)
+        for name in args.zero:
+            extra[f"student_no_{name}"] = zeroed_student(args.model, name)
+    elif args.zero:
+        ap.error("--zero needs --model")
     if args.feature_bound:
         extra["feature_bound"] = FeatureBound()
     summary = run(args.starts, args.rows, args.max_steps, quiet=args.json == "-", extra=extra)

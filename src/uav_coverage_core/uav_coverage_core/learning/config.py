@@ -94,6 +94,9 @@ class TrainArgs:
     """also write TensorBoard logs to RUN/tb when the tensorboard package is installed"""
     export: bool = True
     """export the best model to RUN/student.onnx at the end"""
+    init_onnx: str = ""
+    """start from the weights of this exported student (.onnx, e.g. models/student.onnx)
+    instead of random ones: fine-tuning when its training run is gone (empty: random)"""
 
     def __post_init__(self):
         self.dagger_sides = tuple(int(s) for s in self.dagger_sides)

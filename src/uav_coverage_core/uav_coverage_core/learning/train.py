@@ -298,7 +298,14 @@ def train(args: TrainArgs, resume: bool = False,
                     **{k: ds.summarize(v) for k, v in parts.items()}}
     ds.write_json(run / RUN_FILES["data"], data_summary)
 
-    model = StudentNet(ModelConfig()).to(args.device)
+    if args.init_onnx and state is None:
+        from .from_onnx import initial_model
+
+        model = initial_model(args.init_onnx, ds.SampleSet(parts["train"]), args.batch_size)
+        log(f"started from the weights of {args.init_onnx}")
+    else:
+        model = StudentNet(ModelConfig())
+    model = model.to(args.device)
     cfg = LossConfig(lambda_mse=args.lambda_mse, lambda_rank=args.lambda_rank,
                      lambda_stay=args.lambda_stay)
 

@@ -1,0 +1,69 @@
+"""An exported student back into torch (``learning.from_onnx``): the shipped model's weights,
+loaded, give the network ONNX Runtime runs (eval mode), and ``train --init-onnx`` starts a
+run from them (fine-tuning when the model's own run is gone)."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from uav_coverage_core.bench.common import repo_root
+from uav_coverage_core.cli.main import main
+from uav_coverage_core.features.batch import collate
+from uav_coverage_core.features.encoder import encode
+from uav_coverage_core.learning.from_onnx import load_onnx_student, onnx_state
+from uav_coverage_core.learning.model import batch_tensors
+from uav_coverage_core.planners.plan_tracker import PlanTracker
+from uav_coverage_core.planners.student import StudentPlanner
+from uav_coverage_core.runner.collect import CollectConfig, collect
+from uav_coverage_core.scenario.table3 import TABLE3
+from uav_coverage_core.world.msg_codec import snapshot_roundtrip
+from uav_coverage_core.world.world import World
+
+torch.set_num_threads(1)
+MODEL = repo_root() / "models" / "student.onnx"
+
+
+def _features():
+    out = []
+    for i, row in enumerate(TABLE3):
+        world = World(row.scenario(i))
+        snap, plan = snapshot_roundtrip(world.snapshot()), PlanTracker()
+        out += [encode(snap, u, {}, plan.costs(snap, u)) for u in snap.order]
+    return out
+
+
+def test_loaded_weights_give_the_exported_network():
+    feats = _features()
+    by_g: dict[int, list] = {}
+    for f in feats:
+        by_g.setdefault(f.grid, []).append(f)
+    net = load_onnx_student(MODEL, [batch_tensors(collate(v)) for v in by_g.values()])
+    assert not net.training
+    ort = StudentPlanner(MODEL, watch=False)
+    worst = 0.0
+    for f in feats:       # grad enabled: torch's attention fast path (eval, no grad) differs
+        b = collate([f])
+        q = net(**batch_tensors(b)).detach().numpy()
+        worst = max(worst, float(np.abs(q - ort.q_values(b.inputs())).max()))
+    assert worst < 1e-5
+    cfg, tensors, folded = onnx_state(MODEL)
+    assert folded == {"cnn.1", "cnn.5", "cnn.9"} and tensors["head.0.weight"].shape == (128, 207)
+
+
+def test_train_init_onnx_starts_from_the_exported_weights(tmp_path):
+    data = tmp_path / "bags"
+    collect(data, CollectConfig(teacher="expert", seed=5, sides=(12,), radii=(1, 2),
+                                uavs=(1, 3), max_steps=40, compare_greedy=False), 4,
+            progress=False)
+    run = tmp_path / "run"
+    assert main(["train", "--data", str(data), "--out", str(run), "--epochs", "1",
+                 "--threads", "1", "--no-progress", "--no-tensorboard", "--no-export",
+                 "--init-onnx", str(MODEL)]) == 0
+    assert json.loads((run / "args.json").read_text())["init_onnx"] == str(MODEL)
+    bad = main(["train", "--data", str(data), "--out", str(tmp_path / "r2"), "--epochs", "1",
+                "--threads", "1", "--no-progress", "--no-tensorboard", "--no-export",
+                "--init-onnx", str(tmp_path / "missing.onnx")])
+    assert bad == 2
