@@ -35,6 +35,7 @@ class ExpertBackend(LLMBackend):
     model = EXPERT_MODEL
     timeout_s = 30.0
     retry = RetryPolicy(attempts=1)
+    in_process = True   # the expert's plan is the fallback's too: never leave it in a thread
 
     def __init__(self, planner: Optional[Planner] = None):
         if planner is None:

@@ -211,10 +211,11 @@ class RetryPolicy:
 def call_with_retries(attempt: Callable[[float], Completion], policy: RetryPolicy,
                       timeout_s: float, deadline: Optional[float] = None,
                       sleep: Callable[[float], None] = time.sleep,
-                      rng: Optional[random.Random] = None) -> Completion:
+                      rng: Optional[random.Random] = None, bounded: bool = True) -> Completion:
     """Run ``attempt(timeout_for_this_try)`` until it returns or a non-retryable
-    ``BackendError`` is raised, at most ``policy.attempts`` times and never past ``deadline``.
-    The last error is raised with ``attempts`` set."""
+    ``BackendError`` is raised, at most ``policy.attempts`` times and never past ``deadline``;
+    with ``bounded`` each try runs under ``run_bounded`` (a hard wall-time bound). The last
+    error is raised with ``attempts`` set."""
     rng = rng or random.Random(0)
     t0 = time.monotonic()
     last: Optional[BackendError] = None
@@ -226,7 +227,8 @@ def call_with_retries(attempt: Callable[[float], Completion], policy: RetryPolic
                 break
             per_try = min(per_try, left)
         try:
-            out = run_bounded(lambda: attempt(per_try), per_try + HARD_GRACE_S)
+            out = (run_bounded(lambda: attempt(per_try), per_try + HARD_GRACE_S) if bounded
+                   else attempt(per_try))
             return Completion(out.text, out.finish_reason, out.input_tokens, out.output_tokens,
                               time.monotonic() - t0, out.model, k + 1, False)
         except BackendError as e:
@@ -261,6 +263,7 @@ class LLMBackend(ABC):
     model = ""
     timeout_s = 30.0
     retry = RetryPolicy()
+    in_process = False   # True: no I/O, each try runs in the caller's thread (no wall bound)
 
     @abstractmethod
     def _attempt(self, prompt, timeout_s: float) -> Completion:
@@ -270,7 +273,7 @@ class LLMBackend(ABC):
         """Ask once, with retries (``self.retry``), each try bounded by ``self.timeout_s``
         and the whole call by ``deadline`` (``time.monotonic()`` value)."""
         return call_with_retries(lambda t: self._attempt(prompt, t), self.retry,
-                                 self.timeout_s, deadline)
+                                 self.timeout_s, deadline, bounded=not self.in_process)
 
     def describe(self) -> dict:
         """What a trace records about the backend (never the key)."""
