@@ -84,7 +84,7 @@ BAD_FILES = [
     ("uavs-empty", _set("uavs", []), "uavs", ["non-empty list", "at least one UAV"]),
     ("uav-missing-radius", _set("uavs.1", {"id": 1}), "uavs[1].radius", ["missing", "required"]),
     ("uav-duplicate-id", _set("uavs.1.id", 0), "uavs[1].id", ["duplicate id 0", "uavs[0]"]),
-    ("uav-negative-id", _set("uavs.0.id", -1), "uavs[0].id", ["out of range", ">= 0"]),
+    ("uav-negative-id", _set("uavs.0.id", -1), "uavs[0].id", ["out of range", "0..2147483647"]),
     ("uav-radius-big", _set("uavs.1.radius", 11), "uavs[1].radius", ["out of range", "1..10"]),
     ("uav-radius-zero", _set("uavs.0.radius", 0), "uavs[0].radius", ["out of range", "1..10"]),
     ("uav-start-outside", _set("uavs.0.start", [0, 25]), "uavs[0].start",

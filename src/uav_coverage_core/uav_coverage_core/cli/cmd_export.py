@@ -48,9 +48,12 @@ def handle(args: argparse.Namespace) -> int:
     try:
         state = load_checkpoint(ckpt)
         model = model_from_checkpoint(state)
-    except (ValueError, KeyError, RuntimeError) as e:
+    except (ValueError, KeyError, TypeError, RuntimeError) as e:
         raise CliError(f"cannot load {ckpt}: {e}") from None
-    st = RoundState(**state["round_state"])
+    try:
+        st = RoundState(**state["round_state"])
+    except TypeError as e:
+        raise CliError(f"cannot load {ckpt}: its round_state does not fit: {e}") from None
     summary = dict(state.get("data_summary") or {})
     summary.update({"run": str(run), "checkpoint": args.checkpoint, "best_round": st.round,
                     "best_epoch": st.best_epoch if args.checkpoint == "best" else st.epoch})

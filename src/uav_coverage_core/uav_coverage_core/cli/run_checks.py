@@ -18,11 +18,13 @@ from .errors import CliError
 # the nodes' parameter ranges (sim_node / policy_node wait_for_subscribers, bridge uav_id)
 MAX_WAIT_FOR_SUBSCRIBERS = 1000
 MAX_BRIDGE_UAV_ID = 1_000_000
-# [MB] resident memory of one node process, measured (README "How many UAVs a host carries":
-# `python benchmarks/bench_node_memory.py`); the runner starts one policy node per UAV (and one
-# bridge per UAV with --mavlink), plus the simulator and the recorder
-NODE_RSS_MB = 120
-STUDENT_NODE_RSS_MB = 150
+# [MB] resident memory (VmRSS) of one node process, measured by benchmarks/bench_node_memory.py
+# (greedy / expert policy node 72-73, student 114, simulator 82, recorder 86) and rounded up;
+# the runner starts one policy node per UAV (and one bridge per UAV with --mavlink), plus the
+# simulator and the recorder (README: "How many UAVs a host carries")
+NODE_RSS_MB = 80
+STUDENT_NODE_RSS_MB = 120
+FIXED_NODES_MB = 2 * 90
 
 
 def check_out_text(text: str) -> None:
@@ -80,7 +82,7 @@ def ros_uav_limit(policy: str, mavlink: bool, available_mb: Optional[float]) -> 
     rss = STUDENT_NODE_RSS_MB if policy in ("student", "onnx") else NODE_RSS_MB
     per_uav_mb = (0 if policy == "llm" else rss) + (NODE_RSS_MB if mavlink else 0)
     if available_mb is not None and per_uav_mb:
-        by_memory = int((available_mb - 3 * NODE_RSS_MB) // per_uav_mb)
+        by_memory = int((available_mb - FIXED_NODES_MB) // per_uav_mb)
         if by_memory < most:
             most = max(by_memory, 0)
             why = (f"this host's {available_mb / 1024:.1f} GB of available memory at about "

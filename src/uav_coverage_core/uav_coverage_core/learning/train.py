@@ -99,15 +99,33 @@ def set_rng_states(s: dict) -> None:
         torch.cuda.set_rng_state_all(s["cuda"])
 
 
+CHECKPOINT_KEYS = ("model", "model_config", "round_state")   # what every checkpoint holds
+
+
 def load_checkpoint(path: Path, device: str = "cpu") -> dict:
-    """A checkpoint written by ``save_checkpoint`` (plain tensors and Python data only)."""
+    """A checkpoint written by ``save_checkpoint`` (plain tensors and Python data only).
+    ValueError naming the file for an empty, corrupt or foreign one (not a mapping with
+    ``CHECKPOINT_KEYS``)."""
+    path = Path(path)
+    if path.is_file() and path.stat().st_size == 0:
+        raise ValueError(f"checkpoint {path} is empty (0 bytes): train again or take the "
+                         "other checkpoint (--checkpoint last)")
     try:
-        return torch.load(path, map_location=device, weights_only=True)
+        state = torch.load(path, map_location=device, weights_only=True)
     except FileNotFoundError:
         raise
     except Exception as e:          # torch raises several types for a bad file
+        first = (str(e).strip().splitlines() or [type(e).__name__])[0][:200]
         raise ValueError(f"checkpoint {path} is corrupt or not a training checkpoint: "
-                         f"{str(e).splitlines()[0][:200]}") from e
+                         f"{first}") from e
+    if not isinstance(state, dict):
+        raise ValueError(f"checkpoint {path} holds a {type(state).__name__}, not a training "
+                         "checkpoint (a mapping written by `uav-coverage train`)")
+    missing = [k for k in CHECKPOINT_KEYS if k not in state]
+    if missing:
+        raise ValueError(f"checkpoint {path} is not a training checkpoint: it lacks "
+                         f"{', '.join(missing)}")
+    return state
 
 
 def save_checkpoint(path: Path, state: dict) -> None:

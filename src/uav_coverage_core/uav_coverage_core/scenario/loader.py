@@ -25,6 +25,8 @@ from .model import ON_FAILURE_CHOICES, Cell, DynamicObstacles, Event, Scenario, 
 
 MAX_SIDE = 500      # [cells] largest grid width / height
 MAX_RADIUS = 10     # [cells] largest Chebyshev coverage radius
+MAX_UAV_ID = 2**31 - 1   # largest UAV id: the policy node's uav_id parameter range (int32)
+MAX_LISTED = 20     # problems a ScenarioError message lists; the rest are counted
 
 TOP_KEYS = ("name", "seed", "grid", "threshold", "max_steps", "on_failure", "obstacles", "uavs",
             "events")
@@ -44,11 +46,14 @@ class ScenarioError(ValueError):
     def __init__(self, source: str, problems: list[tuple[str, str]]):
         self.source = source
         self.problems = list(problems)
-        lines = [f"{path or '(top level)'}: {reason}" for path, reason in self.problems]
-        if len(lines) == 1:
+        lines = [f"{path or '(top level)'}: {reason}" for path, reason in self.problems[:MAX_LISTED]]
+        if len(self.problems) > MAX_LISTED:
+            lines.append(f"... and {len(self.problems) - MAX_LISTED} more")
+        if len(self.problems) == 1:
             msg = f"scenario {source}: {lines[0]}"
         else:
-            msg = f"scenario {source}: {len(lines)} problems:\n" + "\n".join(f"  - {ln}" for ln in lines)
+            msg = (f"scenario {source}: {len(self.problems)} problems:\n"
+                   + "\n".join(f"  - {ln}" for ln in lines))
         super().__init__(msg)
 
 
@@ -206,7 +211,7 @@ class _Checker:
         m = self.mapping(v, path, UAV_KEYS, required=("id", "radius"))
         if m is _BAD:
             return _BAD
-        uid = self.integer(m["id"], _join(path, "id"), 0) if "id" in m else _BAD
+        uid = self.integer(m["id"], _join(path, "id"), 0, MAX_UAV_ID) if "id" in m else _BAD
         radius = (self.integer(m["radius"], _join(path, "radius"), 1, MAX_RADIUS)
                   if "radius" in m else _BAD)
         start = m.get("start")
