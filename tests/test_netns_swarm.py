@@ -22,7 +22,7 @@ WHY = namespaces_unavailable()
 pytestmark = pytest.mark.skipif(WHY is not None,
                                 reason=f"network namespaces cannot be made here: {WHY}")
 TEST_DOMAINS = range(230, 233)
-NO_VIOLATIONS = {"collision": 0, "obstacle": 0, "outside": 0, "too_far": 0}
+NO_VIOLATIONS = {"collision": 0, "obstacle": 0, "outside": 0, "too_far": 0, "swap": 0, "separation": 0}
 
 
 def scenario(folder, side=14, max_steps=120, name="netns-four"):
@@ -80,6 +80,7 @@ def test_faults_over_lossy_links_reach_tau_with_nothing_left(tmp_path):
             and len(s.status.missing) == 0]
     assert back, "no full round after the faults"      # both decide again afterwards
     assert "fault: partition uav2" in p.stderr
+    assert data["ros"]["hosts"]["dds_profile"].endswith("fastdds_radio.xml")   # lossy: resend fast
     assert leftovers(manifest(out)) == []
 
 
@@ -102,6 +103,7 @@ def test_no_fault_no_loss_flies_the_loopback_trajectory(tmp_path):
     assert a["trajectories"] == b["trajectories"] and a["steps"] == b["steps"]
     assert not a["ros"]["missing"]
     assert a["ros"]["hosts"]["namespaces"]["uav3"].endswith("-uav3")
+    assert a["ros"]["hosts"]["dds_profile"] == ""          # no loss: Fast DDS's own timings
     assert leftovers(manifest(tmp_path / "netns")) == []
 
 

@@ -8,7 +8,11 @@ round median and p95 [ms] (the simulator's status, read from the bag), rounds wi
 UAV, bytes received per drone per round (the ``rx_bytes`` counter of each drone's radio,
 read in its namespace, from the first round to the last, so DDS overhead counts; mean over
 the drones and the largest), steps to tau, whether the trajectory equals the loopback run's,
-and the time from the start to the first round (processes and discovery) [s].
+and the time from the start to the first round (processes and discovery) [s]. DDS runs with
+the radio profile of ``hosts.dds``; the lossy link is flown once more with Fast DDS's own
+timings (``dds`` column ``defaults``) to show what the profile is for (``auto``: the profile
+only on the lossy link). A mission that fails is
+flown once more, then reported as an error row.
 ``--quick``: 4 and 8 drones, 0 ms and 20 ± 5 ms, both discovery modes at 8 drones, 40 steps.
 Writes ``swarm.md``, ``swarm.json`` and ``swarm_rounds.png`` into ``--out``.
 """
@@ -38,6 +42,7 @@ class SwarmConfig:
     seed: int = 3
     max_steps: int = 300
     deadline_s: float = 1.0
+    defaults_links: tuple = ("20ms+5%loss",)   # also flown with Fast DDS's own timings
     only: Optional[list] = None    # [(drones, link, discovery)] to run (None: every one)
 
     @classmethod
@@ -88,7 +93,7 @@ def _round_stats(bag: Path) -> dict:
 
 
 def fly(n: int, link: Optional[str], chaining: str, discovery: str, out: Path,
-        cfg: SwarmConfig) -> dict:
+        cfg: SwarmConfig, dds_defaults: bool = False) -> dict:
     """One mission; ``link`` None: over loopback. Its row of the table (without equality)."""
     from ..runner.ros_mission import RosMission, mission_timeout_s
     from ..runner.ros_summary import summary_from_bag
@@ -106,7 +111,8 @@ def fly(n: int, link: Optional[str], chaining: str, discovery: str, out: Path,
         mission = RosMission(sc_path, out / "run", **common)
     else:
         mission = NetnsMission(sc_path, out / "run", **common, link=parse_link(link),
-                               discovery_server=discovery == "server", say=lambda t: None)
+                               discovery_server=discovery == "server", say=lambda t: None,
+                               dds="defaults" if dds_defaults else "auto")
     marks: dict = {}
 
     def progress(st: dict) -> None:
@@ -127,6 +133,7 @@ def fly(n: int, link: Optional[str], chaining: str, discovery: str, out: Path,
     data = summary_from_bag(mission.bag_dir, scenario, "greedy", wall_s=wall)
     row = {"drones": n, "link": "loopback" if link is None else link or "0ms",
            "chaining": chaining, "discovery": "localhost" if link is None else discovery,
+           "dds": "defaults" if link is None or mission.dds_profile is None else "radio",
            "steps": data["steps"], "steps_run": data["steps_run"],
            "violations": sum(data["violations"].values()), "wall_s": round(wall, 2),
            "first_round_s": round(marks.get("first_t", t0) - t0, 2), **_round_stats(mission.bag_dir),
@@ -149,27 +156,32 @@ def run_swarm(out: Path, cfg: SwarmConfig, say: Callable[[str], None] = print) -
     waves = waves_supported()
     chainings = [c for c in cfg.chainings if c != "waves" or waves]
     rows = []
+    runs = out / "runs"
     for n in cfg.drones:
         for chaining in chainings:
             say(f"swarm: {n} drones, {chaining}, loopback")
-            ref = fly(n, None, chaining, "localhost", out / f"n{n}-{chaining}-loopback", cfg)
+            ref = _fly_or_error(n, None, "loopback", chaining, "localhost",
+                                runs / f"n{n}-{chaining}-loopback", cfg)
             rows.append(ref)
+            say("  " + _line(ref))
             for name, spec in cfg.links.items():
                 for disc in cfg.discovery:
                     if cfg.only is not None and (n, name, disc) not in cfg.only:
                         continue
-                    say(f"swarm: {n} drones, {chaining}, link {name}, discovery {disc}")
-                    try:
-                        row = fly(n, spec, chaining, disc, out / f"n{n}-{chaining}-{name}-{disc}",
-                                  cfg)
-                    except Exception as e:   # one failed mission is a row, not the suite
-                        row = {"drones": n, "link": name, "chaining": chaining,
-                               "discovery": disc, "error": f"{type(e).__name__}: {e}"[:300]}
-                    row["link"] = name
-                    row["equal_to_loopback"] = (row.get("trajectories") == ref["trajectories"]
-                                                if "trajectories" in row else None)
-                    rows.append(row)
-                    say("  " + _line(row))
+                    modes = [False] + ([True] if name in cfg.defaults_links
+                                       and disc == cfg.discovery[0] else [])
+                    for dds_defaults in modes:
+                        tag = f"n{n}-{chaining}-{name}-{disc}" + ("-ddsdef" if dds_defaults
+                                                                  else "")
+                        say(f"swarm: {n} drones, {chaining}, link {name}, discovery {disc}"
+                            + (", Fast DDS defaults" if dds_defaults else ""))
+                        row = _fly_or_error(n, spec, name, chaining, disc, runs / tag, cfg,
+                                            dds_defaults)
+                        row["equal_to_loopback"] = (
+                            row.get("trajectories") == ref["trajectories"]
+                            if "trajectories" in row and "trajectories" in ref else None)
+                        rows.append(row)
+                        say("  " + _line(row))
     result = {"config": {k: v for k, v in cfg.__dict__.items() if k != "only"},
               "waves_supported": waves, "rows": [{k: v for k, v in r.items()
                                                   if k != "trajectories"} for r in rows]}
@@ -182,6 +194,22 @@ def run_swarm(out: Path, cfg: SwarmConfig, say: Callable[[str], None] = print) -
     return result
 
 
+def _fly_or_error(n, spec, name, chaining, disc, out, cfg, dds_defaults=False) -> dict:
+    """``fly``, once more if it fails (the machine is shared); then an error row."""
+    import shutil
+
+    for attempt in (1, 2):
+        try:
+            row = fly(n, spec, chaining, disc, out, cfg, dds_defaults)
+            row["link"] = name
+            return row
+        except Exception as e:   # one failed mission is a row, not the suite
+            error = f"{type(e).__name__}: {e}"[:300]
+            shutil.rmtree(out, ignore_errors=True)
+    return {"drones": n, "link": name, "chaining": chaining, "discovery": disc,
+            "dds": "defaults" if dds_defaults or spec is None else "radio", "error": error}
+
+
 def _line(r: dict) -> str:
     if "error" in r:
         return f"error: {r['error']}"
@@ -192,18 +220,20 @@ def _line(r: dict) -> str:
 
 
 def report_table(result: dict) -> str:
-    header = ["drones", "link", "chaining", "discovery", "round median [ms]", "round p95 [ms]",
+    header = ["drones", "link", "chaining", "discovery", "DDS", "round median [ms]",
+              "round p95 [ms]",
               "rounds missing a UAV", "rx B/drone/round (max)", "steps to tau", "violations",
               "= loopback", "first round [s]"]
     rows = []
     for r in result["rows"]:
         if "error" in r:
-            rows.append([r["drones"], r["link"], r["chaining"], r["discovery"], "error: "
-                         + r["error"][:80]] + [""] * 7)
+            rows.append([r["drones"], r["link"], r["chaining"], r["discovery"], r.get("dds", ""),
+                         "error: " + r["error"][:80]] + [""] * 7)
             continue
         rx = r.get("rx_bytes_per_drone_round")
         eq = r.get("equal_to_loopback")
-        rows.append([r["drones"], r["link"], r["chaining"], r["discovery"], fmt(r["median_ms"]),
+        rows.append([r["drones"], r["link"], r["chaining"], r["discovery"], r.get("dds", ""),
+                     fmt(r["median_ms"]),
                      fmt(r["p95_ms"]), r["missing_rounds"],
                      "-" if rx is None else f"{rx:.0f} ({r['rx_bytes_per_drone_round_max']:.0f})",
                      "-" if r["steps"] is None else r["steps"], r["violations"],
@@ -222,6 +252,8 @@ def plot_rounds(result: dict, path: Path) -> None:
     series: dict = {}
     for r in result["rows"]:
         if r.get("median_ms") is None or r["discovery"] not in ("simple", "localhost"):
+            continue
+        if r.get("dds") == "defaults" and r["discovery"] != "localhost":
             continue
         series.setdefault(f"{r['link']}, {r['chaining']}", []).append((r["drones"], r["median_ms"]))
     for label, pts in sorted(series.items()):

@@ -14,7 +14,10 @@ server) and one per UAV (its policy node, its MAVLink bridge), each with its own
 joined only by a user-space radio medium (a TAP device per namespace) with --link
 delay=20ms,jitter=5ms,loss=5%,rate=2mbit (any subset; per frame: delay uniformly in delay
 +- jitter, loss per receiver, rate of each sender's radio). DDS uses its default simple
-discovery over the radio (ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET, UDPv4 only). Needs root;
+discovery over the radio (ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET, UDPv4 only); --dds radio
+gives Fast DDS a profile that resends lost frames within a round (heartbeats at twice the
+link delay; auto, the default: only on a lossy link or with a partition fault; defaults:
+never; a FASTRTPS_DEFAULT_PROFILES_FILE of yours is used instead). Needs root;
 everything it makes (namespaces, TAPs, processes) is removed at the end, also on Ctrl-C.
 --fault ACTION[:HOST]@WHEN[+DURATION] (repeatable, items comma-separated): kill:uavN,
 restart:uavN, partition:HOST, heal:HOST, kill-sim; WHEN stepK or Ts (after the first round);
@@ -40,6 +43,11 @@ def add_host_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--discovery-server", action="store_true", default=None,
                    help="DDS discovery through a Fast DDS discovery server on the ground "
                         "(default: simple discovery over multicast)")
+    g.add_argument("--dds", choices=("auto", "radio", "defaults"), default=None,
+                   help="Fast DDS timings: radio (heartbeats at twice the link delay, so a "
+                        "lost frame is resent within a round; costs bytes), defaults (Fast "
+                        "DDS's own: 3 s), auto (radio on a lossy link or with a partition "
+                        "fault; the default)")
     g.add_argument("--fault", metavar="SPEC", action="append", default=None,
                    help="a scripted fault, e.g. kill:uav1@step5,restart@step8, "
                         "partition:uav2@step4+2s, kill-sim@step6 (repeatable; see below)")
@@ -51,6 +59,7 @@ def check_host_arguments(args: argparse.Namespace, scenario) -> None:
     stop the run now."""
     given = [f for f, v in (("--link", getattr(args, "link", None)),
                             ("--discovery-server", getattr(args, "discovery_server", None)),
+                            ("--dds", getattr(args, "dds", None)),
                             ("--fault", getattr(args, "fault", None))) if v]
     if getattr(args, "hosts", None) is None:
         if given:
@@ -85,4 +94,5 @@ def hosts_mission(mission, args, say=None):
     from .mission import on_hosts
 
     return on_hosts(mission, args.hosts_link, bool(args.discovery_server),
-                    getattr(args, "hosts_faults", []), say=say)
+                    getattr(args, "hosts_faults", []), say=say,
+                    dds=getattr(args, "dds", None) or "auto")

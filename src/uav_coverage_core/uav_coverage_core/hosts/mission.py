@@ -7,7 +7,9 @@ only through the radio medium (``netns.Hosts``).
 DDS there: ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`` (simple discovery over multicast on the
 radio; LOCALHOST would keep every host alone), ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4`` (Fast DDS
 would otherwise take shared memory between processes of one machine and skip the radio), and
-with ``discovery_server`` ``ROS_DISCOVERY_SERVER=<ground>:11811``.
+with ``discovery_server`` ``ROS_DISCOVERY_SERVER=<ground>:11811``; with ``dds`` ``radio`` (or
+``auto`` on a lossy link or with a partition fault) the profile of ``hosts.dds``: fast
+heartbeats, so a lost frame is resent within a round (they cost bytes: see that module).
 
 Faults (``faults.FaultScript``) run from the status polls; a dead medium stops the mission
 with an error; ``stop`` also takes the namespaces down.
@@ -44,6 +46,8 @@ def host_of(node: str) -> str:
 class NetnsMission(RosMission):
     link: Link = field(default_factory=Link)
     discovery_server: bool = False
+    dds: str = "auto"                # radio | defaults | auto (``hosts.dds.wants_profile``)
+    dds_profile: Optional[Path] = None
     faults: list = field(default_factory=list)      # [faults.Fault]
     say: object = None
     hosts: Optional[Hosts] = None
@@ -64,6 +68,8 @@ class NetnsMission(RosMission):
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
         env["FASTDDS_BUILTIN_TRANSPORTS"] = "UDPv4"
         env.pop("ROS_STATIC_PEERS", None)
+        if self.dds_profile is not None and not env.get("FASTRTPS_DEFAULT_PROFILES_FILE"):
+            env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(self.dds_profile)
         if self.discovery_server:
             env["ROS_DISCOVERY_SERVER"] = f"{self.hosts.addr[GROUND]}:{DISCOVERY_PORT}"
         else:
@@ -79,6 +85,9 @@ class NetnsMission(RosMission):
         self.hosts = Hosts(self.host_names(), self.link, workdir=self.out_dir / "hosts",
                            env=base)
         self.hosts.up()
+        from .dds import wants_profile, write_profile
+        if wants_profile(self.dds, self.link, self.faults):
+            self.dds_profile = write_profile(self.hosts.workdir, self.link)
         say = self.say or (lambda text: print(text, file=sys.stderr))
         self.script = FaultScript(list(self.faults), say=say)
         if self.domain is None:
@@ -152,6 +161,8 @@ class NetnsMission(RosMission):
         return {"hosts": {"namespaces": dict(h.ns) if h else {},
                           "addresses": dict(h.addr) if h else {},
                           "link": self.link.to_dict(), "discovery_server": self.discovery_server,
+                          "dds_profile": str(self.env.get("FASTRTPS_DEFAULT_PROFILES_FILE", "")
+                                             if self.env else ""),
                           "faults": list(self.script.log) if self.script else [],
                           "sim_killed": self.sim_killed}}
 
@@ -170,9 +181,9 @@ class NetnsMission(RosMission):
 
 
 def on_hosts(mission: RosMission, link: Link, discovery_server: bool = False,
-             faults=(), say=None) -> NetnsMission:
+             faults=(), say=None, dds: str = "auto") -> NetnsMission:
     """``mission`` (not started) as a NetnsMission with the same settings."""
     fields = {f.name: getattr(mission, f.name) for f in dataclasses.fields(RosMission)}
     return NetnsMission(**fields, link=link, discovery_server=discovery_server,
-                        faults=list(faults), say=say)
+                        faults=list(faults), say=say, dds=dds)
 
