@@ -89,3 +89,14 @@ def test_an_empty_out_is_refused(tmp_path, scenario, ros):
     one_line(cli("run", "--scenario", scenario, "--out", "", "--quiet",
                  *(["--ros"] if ros else []), cwd=work), "--out is empty")
     assert list(work.iterdir()) == []
+
+
+def test_collect_caps_jobs_by_cores_and_memory(tmp_path):
+    from uav_coverage_core.cli.cmd_collect import jobs_cap
+
+    cap, why = jobs_cap()
+    assert 1 <= cap <= len(os.sched_getaffinity(0)) and "cores" in why
+    out = tmp_path / "c"
+    one_line(cli("collect", "--teacher", "greedy", "--episodes", "2", "--jobs", cap + 1,
+                 "--out", out), f"--jobs {cap + 1}", f"use --jobs {cap} or fewer")
+    assert not out.exists()

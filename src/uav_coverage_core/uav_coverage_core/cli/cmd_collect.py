@@ -7,6 +7,7 @@ from .cmd_run import _non_negative, _positive
 from .errors import CliError
 
 HELP = "record teacher episodes headless into mission bags (training data)"
+WORKER_MB = 100   # [MB] resident memory of one worker process (12 workers measured 1.08 GB)
 
 DESCRIPTION = """\
 Fly random Table II scenarios (grid sides 20-35 cells, 1-7 UAVs, radii 1-3, tau 0.99; a share
@@ -56,8 +57,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="who decides and scores every candidate (default: %(default)s)")
     parser.add_argument("--episodes", type=_positive, default=300, metavar="N",
                         help="episodes 0..N-1 to have recorded (default: %(default)s)")
-    parser.add_argument("--jobs", type=_positive, default=2, metavar="N",
-                        help="worker processes (default: %(default)s)")
+    parser.add_argument("--jobs", type=_positive, default=None, metavar="N",
+                        help="worker processes, at most one per core and one per %d MB of "
+                             "available memory (default: 2, or fewer where the host has "
+                             "less)" % WORKER_MB)
     parser.add_argument("--out", required=True, metavar="DIR",
                         help="output folder; an existing collection there is resumed")
     parser.add_argument("--seed", type=_non_negative, default=0, metavar="S",
@@ -80,8 +83,35 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+def jobs_cap() -> tuple[int, str]:
+    """``(most worker processes, why)``: this process's cores, and the available memory
+    over ``WORKER_MB``."""
+    import os
+
+    from .run_checks import mem_available_mb
+
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    cap, why = max(cores, 1), f"{cores} cores"
+    mem = mem_available_mb()
+    if mem is not None:
+        by_mem = max(int(mem // WORKER_MB), 1)
+        why += f" and {mem / 1024:.1f} GB of available memory (about {WORKER_MB} MB a worker)"
+        cap = min(cap, by_mem)
+    return cap, why
+
+
 def handle(args: argparse.Namespace) -> int:
     from ..runner.collect import CollectConfig, collect, report
+
+    cap, why = jobs_cap()
+    if args.jobs is None:
+        args.jobs = min(2, cap)
+    elif args.jobs > cap:
+        raise CliError(f"--jobs {args.jobs} is more than this host carries ({why}): "
+                       f"use --jobs {cap} or fewer")
 
     kwargs = dict(teacher=args.teacher, seed=args.seed, dynamic_share=args.dynamic_share,
                   events_share=args.events_share, static_share=args.static_share,
