@@ -23,6 +23,7 @@ from ..scenario.model import Scenario
 from ..world.grid import Cell, chebyshev, in_grid
 from ..world.msg_codec import snapshot_roundtrip
 from ..world.snapshot import Snapshot
+from ..world.compact import CompactMask, compact_masks
 from ..world.world import VIOLATION_KINDS, World
 from .plots import plot_coverage, plot_paths
 
@@ -33,6 +34,26 @@ Progress = Callable[[int, float], None]
 OnDecide = Callable[[World, Snapshot, dict[int, Decision]], None]
 
 
+@dataclass(frozen=True)
+class CompactValues:
+    """A step record's copy of one UAV's ``ActionValues``: the candidates as an ``(K, 2)``
+    int32 array of ``[x, y]``, the scores as float32, the source; the reasons are dropped
+    (a taught run keeps them in its bag and traces). About 1/10 of the full object."""
+
+    uav_id: int
+    cells: np.ndarray
+    scores: np.ndarray
+    source: str
+
+    @classmethod
+    def of(cls, v: ActionValues) -> "CompactValues":
+        return cls(int(v.uav_id), np.asarray(v.cells, dtype=np.int32).reshape(-1, 2),
+                   np.asarray(v.scores, dtype=np.float32), str(v.source))
+
+    def __len__(self) -> int:
+        return int(self.scores.size)
+
+
 @dataclass
 class StepRecord:
     """One step t -> t+1: who was where at t, what each intended, what it ended on.
@@ -40,10 +61,13 @@ class StepRecord:
     before:   {uav id: cell at t} of the UAVs alive at t (the decision order's UAVs).
     radii:    {uav id: Chebyshev radius [cells]} of the same UAVs.
     intents:  {uav id: cell chosen by the planner}.
-    values:   {uav id: the ActionValues it chose from}.
+    values:   {uav id: the values it chose from}: ``CompactValues`` (cells and scores as
+              arrays, no reasons) in headless runs, ActionValues when read from a bag.
     executed: {uav id: cell at t+1} of the same UAVs (also for one that failed at t+1).
     after:    {uav id: cell at t+1} of the UAVs alive at t+1 (joiners included).
-    obstacles_before / obstacles_after: ``(H, W)`` bool obstacle maps at t and at t+1.
+    obstacles_before / obstacles_after: the obstacle maps at t and at t+1, indexed ``[y, x]``:
+              ``(H, W)`` bool arrays, or (headless runs) ``world.compact.CompactMask``s, so
+              the history of a big grid stays small (an unchanged map is one shared object).
     decision_s: wall time [s] of the team decision.
     """
 
@@ -51,11 +75,11 @@ class StepRecord:
     before: dict[int, Cell]
     radii: dict[int, int]
     intents: dict[int, Cell]
-    values: dict[int, ActionValues]
+    values: dict[int, "CompactValues | ActionValues"]
     executed: dict[int, Cell]
     after: dict[int, Cell]
-    obstacles_before: np.ndarray
-    obstacles_after: np.ndarray
+    obstacles_before: "np.ndarray | CompactMask"
+    obstacles_after: "np.ndarray | CompactMask"
     decision_s: float
 
 
@@ -86,6 +110,7 @@ def run_mission(scenario: Scenario, planner: Planner, *,
     world = World(scenario)
     result = MissionResult(scenario, planner.name, world, initial_obstacles=world.obstacles.copy())
     result.positions.append(dict(world.positions()))
+    compact = compact_masks(world.static)   # per-step maps: kB, not the whole grid
     while not world.done:
         snap = snapshot_roundtrip(world.snapshot())
         t0 = time.perf_counter()
@@ -100,9 +125,10 @@ def run_mission(scenario: Scenario, planner: Planner, *,
         after = dict(world.positions())
         radii = {a.id: a.radius for a in snap.agents}
         result.records.append(StepRecord(snap.step, before, radii, intents,
-                                         {uid: d.values for uid, d in decisions.items()},
-                                         executed, after, snap.obstacles,
-                                         world.obstacles.copy(), decision_s))
+                                         {uid: CompactValues.of(d.values)
+                                          for uid, d in decisions.items()},
+                                         executed, after, compact(snap.obstacles),
+                                         compact(world.obstacles), decision_s))
         result.positions.append(after)
         if progress is not None:
             progress(world.step, world.coverage_history[-1])
