@@ -17,7 +17,8 @@ from uav_coverage_core.scenario.loader import scenario_from_dict
 from uav_coverage_core.world.world import World
 
 TEST_DOMAINS = range(180, 200)
-NO_VIOLATIONS = {"collision": 0, "obstacle": 0, "outside": 0, "too_far": 0, "swap": 0, "separation": 0}
+NO_VIOLATIONS = {"collision": 0, "obstacle": 0, "outside": 0, "too_far": 0,
+                 "swap": 0, "separation": 0}
 
 # appear_rate 1.0: every free cell without a UAV turns into an obstacle at step 1, so the join
 # at step 1 finds no free cell (then C(t) is 1: only the UAVs' cells are free, and covered)
