@@ -17,8 +17,6 @@ from uav_coverage_core.scenario.loader import scenario_from_dict
 from uav_coverage_core.world.world import World
 
 TEST_DOMAINS = range(180, 200)
-NO_VIOLATIONS = {"collision": 0, "obstacle": 0, "outside": 0, "too_far": 0,
-                 "swap": 0, "separation": 0}
 
 # appear_rate 1.0: every free cell without a UAV turns into an obstacle at step 1, so the join
 # at step 1 finds no free cell (then C(t) is 1: only the UAVs' cells are free, and covered)
@@ -48,7 +46,7 @@ def test_a_join_without_a_free_cell_is_logged_and_waits():
 def test_the_headless_summary_reports_it():
     s = summary(run_mission(scenario_from_dict(FULL), GreedyPlanner()))
     assert any(e.get("join_blocked") == 1 for e in s["events_log"])
-    assert s["violations"] == NO_VIOLATIONS
+    assert sum(s["violations"].values()) == 0
 
 
 def test_the_mission_waits_for_a_join_after_the_last_uav_failed():
@@ -57,7 +55,7 @@ def test_the_mission_waits_for_a_join_after_the_last_uav_failed():
     assert {"step": 2, "fail": 0} in log
     assert any(e.get("join") == 1 and e["step"] == 6 for e in log)
     assert result.world.step > 6 and result.world.alive_ids() == [1]
-    assert summary(result)["violations"] == NO_VIOLATIONS
+    assert sum(summary(result)["violations"].values()) == 0
 
 
 def fly_ros(tmp_path, data: dict):
@@ -84,7 +82,7 @@ def test_over_ros_the_simulator_flies_on(tmp_path, data):
     out, proc = fly_ros(tmp_path, data)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     s = json.loads((out / "summary.json").read_text())
-    assert s["violations"] == NO_VIOLATIONS and s["ros"]["done"]
+    assert sum(s["violations"].values()) == 0 and s["ros"]["done"]
     headless = summary(run_mission(scenario_from_dict(data), GreedyPlanner()))
     assert s["steps_run"] == headless["steps_run"]
     assert s["trajectories"] == headless["trajectories"]
