@@ -61,7 +61,8 @@ def test_sweep_reaches_tau_on_table3_rows(row, seed):
     result = run_mission(sc, planner)
     steps = result.world.steps_to_threshold()
     assert steps is not None, f"row {row} seed {seed}: C = {result.world.coverage_history[-1]}"
-    assert audit(result) == {"collision": 0, "obstacle": 0, "outside": 0, "too_far": 0}
+    assert audit(result) == {"collision": 0, "obstacle": 0, "outside": 0, "too_far": 0,
+                             "swap": 0, "separation": 0}
     assert sum(result.world.rejected.values()) == 0       # it never asked for a bad move
     lb = result.world.lower_bound()
     assert lb <= steps <= 3 * lb                           # a real sweep, not a random walk

@@ -157,7 +157,8 @@ def test_missions_reach_tau_without_violations(name, sc):
     planner = ExpertPlanner()
     result, steps = fly(sc, planner)
     assert steps is not None, name
-    assert audit(result) == {"collision": 0, "obstacle": 0, "outside": 0, "too_far": 0}
+    assert audit(result) == {"collision": 0, "obstacle": 0, "outside": 0, "too_far": 0,
+                             "swap": 0, "separation": 0}
     assert sum(result.world.rejected.values()) == 0, name  # it never asked for a bad move
 
 

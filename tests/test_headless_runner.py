@@ -26,7 +26,8 @@ def test_small_mission_reaches_tau_without_violations():
     s = summary(result)
     assert s["reached"] and s["steps"] == len(s["coverage"]) - 1
     assert s["coverage"][s["steps"]] >= 0.99 > max(s["coverage"][:s["steps"]])
-    assert s["violations"] == {"collision": 0, "obstacle": 0, "outside": 0, "too_far": 0}
+    assert s["violations"] == {"collision": 0, "obstacle": 0, "outside": 0, "too_far": 0,
+                               "swap": 0, "separation": 0}
     assert s["lower_bound"] <= s["steps"]
     assert [e.get("fail", e.get("join")) for e in s["events_log"]] == [2, 3]
     # trajectories: every alive UAV at every step, moves within the radius
@@ -51,7 +52,8 @@ def test_summary_fields_and_types():
         assert isinstance(s[key], kind), key
     assert s["steps"] is None or isinstance(s["steps"], int)
     assert s["policy"] == "random" and s["scenario"] == "small" and s["uavs"] == 3
-    assert set(s["violations"]) == {"collision", "obstacle", "outside", "too_far"}
+    assert set(s["violations"]) == {"collision", "obstacle", "outside", "too_far", "swap",
+                                    "separation"}
     assert s["final_coverage"] == s["coverage"][-1]
     assert len(s["coverage"]) == s["steps_run"] + 1
     assert {"median_ms", "p95_ms", "mean_ms", "max_ms", "count"} <= set(s["decision_time"])

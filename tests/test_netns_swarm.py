@@ -22,7 +22,8 @@ WHY = namespaces_unavailable()
 pytestmark = pytest.mark.skipif(WHY is not None,
                                 reason=f"network namespaces cannot be made here: {WHY}")
 TEST_DOMAINS = range(230, 233)
-NO_VIOLATIONS = {"collision": 0, "obstacle": 0, "outside": 0, "too_far": 0, "swap": 0, "separation": 0}
+NO_VIOLATIONS = {"collision": 0, "obstacle": 0, "outside": 0, "too_far": 0,
+                 "swap": 0, "separation": 0}
 
 
 def scenario(folder, side=14, max_steps=120, name="netns-four"):

@@ -17,7 +17,8 @@ from uav_coverage_core.scenario.loader import load_scenario
 
 TEST_DOMAINS = range(215, 230)
 DEADLINE_S = 1.0
-NO_VIOLATIONS = {"collision": 0, "obstacle": 0, "outside": 0, "too_far": 0}
+NO_VIOLATIONS = {"collision": 0, "obstacle": 0, "outside": 0, "too_far": 0,
+                 "swap": 0, "separation": 0}
 
 
 def scenario_file(folder, side, uavs, max_steps=120):

@@ -58,7 +58,9 @@ def test_conflicts_are_pinned_on_the_mover_and_retried_then_settled():
     r.offer(2, 0, (2, 0), 0)
     (c,) = r.next_phase(w)
     assert (c.uav_id, c.kind, c.other, c.cell, c.attempt) == (1, "collision", 0, (0, 1), 0)
-    assert set(c.blocked) == {(0, 1), (2, 0)} and "UAV 0" in c.detail
+    # the others' targets, and (0, 0): flying there while UAV 0 leaves it for (0, 1) would
+    # pass 0.7 cells from UAV 0 (below the 1-cell separation)
+    assert set(c.blocked) == {(0, 1), (2, 0), (0, 0)} and "UAV 0" in c.detail
     assert r.phase == "retry" and r.awaiting == {1}
     assert r.offer(0, 0, (1, 1), 1) == "ignored"           # not asked again
     assert r.offer(1, 0, (1, 0), 0) == "ignored"           # an old attempt
@@ -90,7 +92,8 @@ def test_rule_kinds_and_reason_codes():
     ros = pytest.importorskip("uav_coverage_msgs.msg")
     R = ros.Rejection
     assert REASON_CODES == {"collision": R.COLLISION, "obstacle": R.OBSTACLE,
-                            "outside": R.OUTSIDE, "too_far": R.TOO_FAR, "stale": R.STALE}
+                            "outside": R.OUTSIDE, "too_far": R.TOO_FAR, "stale": R.STALE,
+                            "swap": R.SWAP, "separation": R.SEPARATION}
 
 
 def test_service_requests_at_a_boundary():

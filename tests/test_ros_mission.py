@@ -20,7 +20,8 @@ from uav_coverage_core.runner.ros_mission import pick_domain
 from uav_coverage_core.scenario.loader import load_scenario
 
 TEST_DOMAINS = range(200, 215)
-NO_VIOLATIONS = {"collision": 0, "obstacle": 0, "outside": 0, "too_far": 0}
+NO_VIOLATIONS = {"collision": 0, "obstacle": 0, "outside": 0, "too_far": 0,
+                 "swap": 0, "separation": 0}
 
 SCENARIO = """\
 name: ros-three

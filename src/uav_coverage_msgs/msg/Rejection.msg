@@ -5,6 +5,8 @@ uint8 OBSTACLE=2            # the cell holds an obstacle at this step
 uint8 OUTSIDE=3             # the cell is outside the grid
 uint8 TOO_FAR=4             # the cell is farther than the UAV's radius
 uint8 STALE=5               # the intent was for another step
+uint8 SWAP=6                # the UAV would swap cells with another (they meet half way)
+uint8 SEPARATION=7          # the move would pass closer than the minimum separation to another UAV's move
 
 std_msgs/Header header      # [stamp: sim wall time; frame_id: "map"]
 uint32 step                 # [step] the step of the rejected intent

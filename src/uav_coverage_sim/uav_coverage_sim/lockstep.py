@@ -113,6 +113,7 @@ class Round:
                 continue
             blocked = {c for uid, c in targets.items() if uid != culprit}
             blocked.add(v.target)
+            blocked |= air_blocked(world, culprit, targets)
             out[culprit] = Conflict(culprit, v.kind, v.target, other,
                                     self.attempts.get(culprit, 0), tuple(sorted(blocked)),
                                     _detail(culprit, v.kind, v.target, other, self.step))
@@ -149,6 +150,17 @@ def stale_conflict(uav_id: int, step: int, cell: Cell, attempt: int, current_ste
                     "is being decided")
 
 
+def air_blocked(world: World, uid: int, targets: dict[int, Cell]) -> set:
+    """The cells whose move would swap with or pass too close to another UAV's target move
+    (``world.separation``): the rejected UAV must not pick them either."""
+    from uav_coverage_core.world.separation import separation_blocked
+
+    u = world.uavs[uid]
+    others = [(world.uavs[j].cell, c) for j, c in targets.items() if j != uid]
+    return separation_blocked(u.cell, world.actions(uid), others, u.radius,
+                              world.scenario.min_separation)
+
+
 def _detail(uid: int, kind: str, cell: Cell, other: Optional[int], step: int) -> str:
     where = f"cell ({cell[0]}, {cell[1]})"
     if kind == "collision":
@@ -157,6 +169,11 @@ def _detail(uid: int, kind: str, cell: Cell, other: Optional[int], step: int) ->
         return f"UAV {uid} at step {step}: {where} holds an obstacle"
     if kind == "outside":
         return f"UAV {uid} at step {step}: {where} is outside the grid"
+    if kind == "swap":
+        return f"UAV {uid} at step {step}: {where} would swap cells with UAV {other}"
+    if kind == "separation":
+        return (f"UAV {uid} at step {step}: the move to {where} passes closer than the minimum "
+                f"separation to UAV {other}'s move")
     return f"UAV {uid} at step {step}: {where} is farther than its radius"
 
 

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Iterable, Optional
 
 from ..world.grid import Cell
+from ..world.separation import separation_blocked
 from ..world.snapshot import Snapshot
 
 
@@ -37,12 +38,24 @@ class ActionValues:
 
 
 def blocked_cells(snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> set[Cell]:
-    """Cells UAV ``uav_id`` must not pick: those claimed by earlier intents, and the current
-    cells of the other UAVs that have not decided yet (they may stay)."""
+    """Cells UAV ``uav_id`` must not pick: those claimed by earlier intents, the current
+    cells of the other UAVs that have not decided yet (they may stay), and those whose move
+    would swap with, or pass closer than ``snap.min_separation`` to, one of those moves
+    (``world.separation``: the rules would refuse it)."""
     blocked = set(claimed.values())
+    others = []
     for a in snap.agents:
-        if a.id != uav_id and a.id not in claimed:
+        if a.id == uav_id:
+            continue
+        if a.id in claimed:
+            others.append((a.cell, tuple(claimed[a.id])))
+        else:
             blocked.add(a.cell)
+            others.append((a.cell, a.cell))
+    me = snap.by_id.get(uav_id)
+    if me is not None and others:
+        blocked |= separation_blocked(me.cell, snap.actions(uav_id), others, me.radius,
+                                      snap.min_separation)
     return blocked
 
 

@@ -139,7 +139,9 @@ def run_mission(scenario: Scenario, planner: Planner, *,
 def audit(result: MissionResult) -> dict[str, int]:
     """Count executed violations, checked independently of the world's own checks: at t=0
     and after every step, each UAV inside the grid, off obstacles, on its own cell; every move
-    within the UAV's radius and onto a cell free at t. Each (UAV, kind, step) counts once."""
+    within the UAV's radius and onto a cell free at t; no two UAVs swapping cells or passing
+    closer than the scenario's ``min_separation`` in the air (sampled along the segments,
+    blamed on the later UAV of the pair). Each (UAV, kind, step) counts once."""
     w, h = result.scenario.width, result.scenario.height
     counts = {k: 0 for k in VIOLATION_KINDS}
 
@@ -165,10 +167,38 @@ def audit(result: MissionResult) -> dict[str, int]:
         for uid, c in rec.executed.items():
             if in_grid(c, w, h) and chebyshev(c, rec.before[uid]) > rec.radii[uid]:
                 found.add((uid, "too_far"))
+        found |= air_conflicts(rec.before, rec.executed, result.scenario.min_separation)
         check_state(rec.after, rec.obstacles_after, found)
         for _, kind in found:
             counts[kind] += 1
     return counts
+
+
+def air_conflicts(before: dict[int, Cell], after: dict[int, Cell], min_sep: float,
+                  samples: int = 1001) -> set:
+    """``{(uav, 'swap' | 'separation')}`` of one step's moves, by sampling both straight
+    segments at ``samples`` common instants (not the world's closed form)."""
+    found = set()
+    ids = sorted(u for u in after if u in before)
+    s = np.linspace(0.0, 1.0, samples)[:, None]
+    for k, i in enumerate(ids):
+        pi = np.asarray(before[i], float) + s * (np.asarray(after[i], float) - before[i])
+        for j in ids[k + 1:]:
+            if before[i] == before[j] or after[i] == after[j]:
+                continue                      # a collision, counted as such
+            if before[i] == after[j] and before[j] == after[i] and before[i] != after[i]:
+                found.add((j, "swap"))
+                continue
+            gap = max(max(min(before[i][a], after[i][a]) - max(before[j][a], after[j][a]),
+                          min(before[j][a], after[j][a]) - max(before[i][a], after[i][a]))
+                      for a in (0, 1))
+            if gap >= min_sep:
+                continue                      # the segments' boxes are too far apart
+            pj = np.asarray(before[j], float) + s * (np.asarray(after[j], float) - before[j])
+            d = np.hypot(*(pi - pj).T)
+            if d.min() < min(min_sep, d[0]) - 1e-6:
+                found.add((j if before[j] != after[j] else i, "separation"))
+    return found
 
 
 def trajectories(positions: list[dict[int, Cell]],

@@ -4,7 +4,8 @@ The format is ``scenarios/example.yaml`` (the issue's example): ``name``, ``seed
 ``grid: {width, height}`` [cells], ``threshold`` (tau), ``max_steps``, ``on_failure``,
 ``obstacles: {static: [[x, y], ...], dynamic: {count, move_prob, appear_rate, lifetime}}``,
 ``uavs: [{id, radius, start}]`` (no start: a free cell drawn from the seed) and
-``events: [{step, fail: id} | {step, join: {id, radius, start}}]``. Cells are ``[x, y]`` with
+``events: [{step, fail: id} | {step, join: {id, radius, start}}]``, ``min_separation``
+[cells] (the closest two UAVs may pass in the air, ``world.separation``; default 1). Cells are ``[x, y]`` with
 ``0 <= x < width``, ``0 <= y < height``; steps are world steps.
 
 Required: ``grid`` and ``uavs``. Missing optional fields take the dataclass defaults of
@@ -21,6 +22,7 @@ from typing import Any, Optional, Union
 
 import yaml
 
+from ..world.separation import DEFAULT_MIN_SEPARATION, MAX_MIN_SEPARATION
 from .model import ON_FAILURE_CHOICES, Cell, DynamicObstacles, Event, Scenario, UavSpec
 
 MAX_SIDE = 500      # [cells] largest grid width / height
@@ -29,7 +31,7 @@ MAX_UAV_ID = 2**31 - 1   # largest UAV id: the policy node's uav_id parameter ra
 MAX_LISTED = 20     # problems a ScenarioError message lists; the rest are counted
 
 TOP_KEYS = ("name", "seed", "grid", "threshold", "max_steps", "on_failure", "obstacles", "uavs",
-            "events")
+            "events", "min_separation")
 GRID_KEYS = ("width", "height")
 OBSTACLE_KEYS = ("static", "dynamic")
 DYNAMIC_KEYS = ("count", "move_prob", "appear_rate", "lifetime")
@@ -235,6 +237,8 @@ class _Checker:
         seed = self.integer(top.get("seed", 0), "seed", 0)
         threshold = self.number(top.get("threshold", 0.99), "threshold", 0.0, 1.0, lo_open=True)
         max_steps = self.integer(top.get("max_steps", 300), "max_steps", 1)
+        min_sep = self.number(top.get("min_separation", DEFAULT_MIN_SEPARATION), "min_separation",
+                              0.0, MAX_MIN_SEPARATION)
         on_failure = top.get("on_failure", "lose_coverage")
         if on_failure not in ON_FAILURE_CHOICES:
             on_failure = self.bad("on_failure", f"must be one of {', '.join(ON_FAILURE_CHOICES)}, "
@@ -257,12 +261,13 @@ class _Checker:
         if width is not _BAD and height is not _BAD and static is not _BAD:
             self.room(width, height, static, dynamic, uavs, events)
         parts = (name, seed, threshold, max_steps, on_failure, width, height, static, dynamic,
-                 uavs, events)
+                 uavs, events, min_sep)
         if any(p is _BAD for p in parts) or self.problems:
             return None
         return Scenario(name=name, seed=seed, width=width, height=height, uavs=uavs,
                         threshold=threshold, max_steps=max_steps, on_failure=on_failure,
-                        static_obstacles=static, dynamic=dynamic, events=events)
+                        static_obstacles=static, dynamic=dynamic, events=events,
+                        min_separation=min_sep)
 
     def obstacles(self, v: Any, width, height):
         """``(static cells tuple, DynamicObstacles)``; either may be _BAD."""

@@ -68,6 +68,7 @@ class Scenario:
     static_obstacles: tuple[Cell, ...] = ()
     dynamic: DynamicObstacles = field(default_factory=DynamicObstacles)
     events: tuple[Event, ...] = ()
+    min_separation: float = 1.0      # [cells] closest two UAVs may pass in the air (world.separation)
 
     def to_dict(self) -> dict:
         """The scenario as the YAML mapping that ``scenario.loader`` reads back."""
@@ -101,4 +102,5 @@ class Scenario:
             },
             "uavs": [uav(u) for u in self.uavs],
             "events": events,
+            "min_separation": self.min_separation,
         }

@@ -7,7 +7,7 @@ from __future__ import annotations
 from .world import VIOLATION_KINDS
 
 REASON_CODES: dict[str, int] = {"collision": 1, "obstacle": 2, "outside": 3, "too_far": 4,
-                                "stale": 5}
+                                "stale": 5, "swap": 6, "separation": 7}
 REASON_KINDS: dict[int, str] = {code: kind for kind, code in REASON_CODES.items()}
 assert set(VIOLATION_KINDS) | {"stale"} == set(REASON_CODES)
 

@@ -10,6 +10,7 @@ from functools import cached_property
 import numpy as np
 
 from .grid import Cell, candidate_cells, footprint_slices
+from .separation import DEFAULT_MIN_SEPARATION
 
 
 @dataclass(frozen=True)
@@ -52,6 +53,7 @@ class Snapshot:
     agents: tuple[AgentView, ...]
     coverage_history: tuple[float, ...] = field(default=())
     plan_epoch: int = 0
+    min_separation: float = DEFAULT_MIN_SEPARATION   # [cells] the rules' (world.separation)
 
     @property
     def order(self) -> tuple[int, ...]:

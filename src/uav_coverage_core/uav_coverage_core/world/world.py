@@ -16,15 +16,16 @@ import numpy as np
 from ..scenario.model import Scenario, UavSpec
 from .grid import Cell, candidate_cells, in_grid, lower_bound_steps
 from .obstacles import DynamicObstacleField
+from .separation import pair_conflicts
 from .snapshot import AgentView, Snapshot
 
-VIOLATION_KINDS = ("collision", "obstacle", "outside", "too_far")
+VIOLATION_KINDS = ("collision", "obstacle", "outside", "too_far", "swap", "separation")
 
 
 @dataclass(frozen=True)
 class Violation:
     """A move that would break a rule: ``kind`` in VIOLATION_KINDS; ``other`` is the UAV it
-    would collide with (collisions only)."""
+    would collide with, swap with or pass too close to (``world.separation``)."""
 
     uav_id: int
     kind: str
@@ -152,7 +153,8 @@ class World:
                                  tuple(self.uavs[i].path)) for i in self.decision_order())
         return Snapshot(self.step, self.width, self.height, self.threshold,
                         self.obstacles.copy(), self.covered.copy(), agents,
-                        tuple(self.coverage_history))
+                        tuple(self.coverage_history),
+                        min_separation=self.scenario.min_separation)
 
     # ------------------------------------------------------------- the rules
     def check_moves(self, moves: dict[int, Cell]) -> list[Violation]:
@@ -180,11 +182,17 @@ class World:
                 out.append(Violation(i, "collision", t, other=seen[t]))
             else:
                 seen[t] = i
+        if len(order) > 1:   # swaps and separation in the air (world.separation)
+            starts = {i: self.uavs[i].cell for i in order}
+            for i, kind, other in pair_conflicts(order, starts, targets,
+                                                 self.scenario.min_separation):
+                out.append(Violation(i, kind, targets[i], other=other))
         return out
 
     def resolve_in_place(self, moves: dict[int, Cell]) -> dict[int, Cell]:
         """The world's own settlement: every offending UAV stays where it is. Of UAVs that
-        would share a cell, one already there keeps it, else the first in decision order."""
+        would share a cell, one already there keeps it, else the first in decision order. A
+        swap or a pass too close stops the mover blamed, then the other if that is not enough."""
         order = self.decision_order()
         targets = {i: tuple(int(v) for v in moves.get(i, self.uavs[i].cell)) for i in order}
         for v in self.check_moves(targets):
@@ -203,6 +211,12 @@ class World:
                     if i != keeper and targets[i] != self.uavs[i].cell:
                         targets[i] = self.uavs[i].cell
                         changed = True
+            starts = {i: self.uavs[i].cell for i in order}
+            for i, _, other in pair_conflicts(order, starts, targets, self.scenario.min_separation):
+                stop = i if targets[i] != starts[i] else other
+                if targets[stop] != starts[stop]:
+                    targets[stop] = starts[stop]
+                    changed = True
             if not changed:
                 return targets
 
