@@ -132,3 +132,37 @@ def test_without_root_the_run_stops_at_start_with_one_line(tmp_path):
     lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and "root" in lines[0], p.stderr
     assert not (tmp_path / "out" / "hosts").exists()
+
+
+def test_bench_swarm_without_root_stops_with_one_line(tmp_path):
+    code = ("import os, sys; os.geteuid = lambda: 1000; "
+            "from uav_coverage_core.cli.main import main; sys.exit(main(sys.argv[1:]))")
+    p = subprocess.run([sys.executable, "-c", code, "bench", "--suite", "swarm", "--quick",
+                        "--out", str(tmp_path / "b")], capture_output=True, text=True,
+                       timeout=60)
+    assert p.returncode == 2, p.stderr
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "root" in lines[0] and "--suite swarm" in lines[0]
+
+
+def test_swarm_table_and_picture_from_rows(tmp_path):
+    """The suite's table names every column and says why a row failed; the PNG is written."""
+    from uav_coverage_core.bench.swarm import plot_rounds, report_table
+
+    row = {"drones": 8, "link": "20±5ms", "chaining": "strict", "discovery": "simple",
+           "dds": "defaults", "median_ms": 320.0, "p95_ms": 390.0, "missing_rounds": 0,
+           "rx_bytes_per_drone_round": 16000.0, "rx_bytes_per_drone_round_max": 17000.0,
+           "steps": 34, "violations": 0, "equal_to_loopback": True, "first_round_s": 12.0}
+    bad = {"drones": 12, "link": "0ms", "chaining": "strict", "discovery": "server",
+           "dds": "defaults", "error": "RosMissionError: node sim exited"}
+    result = {"waves_supported": False, "rows": [row, dict(row, drones=4, median_ms=170.0), bad,
+                                                 dict(row, dds_comparison=True)]}
+    table = report_table(result)
+    assert "| 8 | 20±5ms | strict | simple | defaults | 320.0 | 390.0 | 0 | 16000 (17000) | 34" \
+        in table
+    assert "error: RosMissionError" in table and "waves: not run" in table
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")       # e.g. a legend without lines: nothing plotted
+        plot_rounds(result, tmp_path / "r.png")
+    assert (tmp_path / "r.png").stat().st_size > 5000

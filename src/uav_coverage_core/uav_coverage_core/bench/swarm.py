@@ -177,6 +177,7 @@ def run_swarm(out: Path, cfg: SwarmConfig, say: Callable[[str], None] = print) -
                             + (", Fast DDS defaults" if dds_defaults else ""))
                         row = _fly_or_error(n, spec, name, chaining, disc, runs / tag, cfg,
                                             dds_defaults)
+                        row["dds_comparison"] = dds_defaults
                         row["equal_to_loopback"] = (
                             row.get("trajectories") == ref["trajectories"]
                             if "trajectories" in row and "trajectories" in ref else None)
@@ -253,12 +254,13 @@ def plot_rounds(result: dict, path: Path) -> None:
     for r in result["rows"]:
         if r.get("median_ms") is None or r["discovery"] not in ("simple", "localhost"):
             continue
-        if r.get("dds") == "defaults" and r["discovery"] != "localhost":
+        if r.get("dds_comparison"):     # the lossy link once more with Fast DDS defaults
             continue
         series.setdefault(f"{r['link']}, {r['chaining']}", []).append((r["drones"], r["median_ms"]))
     for label, pts in sorted(series.items()):
         pts.sort()
         ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=label)
+    ax.set_xticks(sorted({r["drones"] for r in result["rows"]}))
     ax.set_xlabel("drones")
     ax.set_ylabel("round time, median [ms]")
     ax.set_title("round time against drones (one namespace per drone)")
