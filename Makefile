@@ -8,7 +8,7 @@ PYTEST_TIMEOUT ?= 300
 
 help:
 	@echo "make setup  - create .venv, install the pinned deps, fix the ROS wheels, colcon build"
-	@echo "make demo   - set up, then fly a greedy mission over ROS 2 into runs/demo (bag, summary, pictures)"
+	@echo "make demo   - set up, then fly the shipped student over ROS 2 (one policy node per UAV) into runs/demo"
 	@echo "make test   - set up, then run the tests (PYTEST_ARGS='tests/test_x.py -k name' to select)"
 	@echo "make clean  - remove .venv build install log runs"
 
@@ -23,8 +23,19 @@ test: setup
 	   LD_LIBRARY_PATH="$$(env -u _ROS_WHEELS_BOOTSTRAP_COMPLETE .venv/bin/python -c 'import os; print(os.environ["LD_LIBRARY_PATH"])')"; \
 	 .venv/bin/python -m pytest -p no:cacheprovider --timeout=$(PYTEST_TIMEOUT) $(PYTEST_ARGS)
 
+# The shipped student (models/student.onnx, installed into share/uav_policy_node/models) flies,
+# one policy node per UAV over ROS 2; then how to look at the bag.
 demo: setup
-	.venv/bin/uav-coverage run --ros --scenario scenarios/demo.yaml --policy greedy --out runs/demo
+	.venv/bin/uav-coverage run --ros --scenario scenarios/demo.yaml --policy student --out runs/demo
+	@echo ""
+	@echo "Look at the mission (runs/demo/bag, rosbag2 MCAP with its message definitions):"
+	@echo "  Foxglove: open runs/demo/bag/bag.mcap (File > Open local file); a 3D panel with"
+	@echo "    /occupancy and /coverage (maps, frame 'map') and /swarm/markers (footprints, paths),"
+	@echo "    a Plot of /swarm/status.coverage, Raw Messages of /swarm/state and /swarm/intents."
+	@echo "  RViz (a full ROS 2 install with rosbag2, this workspace built and sourced):"
+	@echo "    ros2 bag play runs/demo/bag   then   rviz2   with Fixed Frame 'map', a Map display"
+	@echo "    for /occupancy and one for /coverage (Durability: Transient Local), a MarkerArray"
+	@echo "    display for /swarm/markers."
 
 clean:
 	rm -rf .venv build install log runs

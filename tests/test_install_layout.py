@@ -186,3 +186,45 @@ def test_reexec_in_workspace_env_lets_a_clean_process_import_msgs(tmp_path):
                          env=dict(CLEAN), capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == str(ROOT)
+
+
+def test_sourced_workspace_has_the_venv_underlay_as_a_ros_install_has_its_own():
+    """What `source .venv/bin/activate && source install/setup.bash` gives a ROS user: the
+    wheels' packages (the venv's share/) on AMENT_PREFIX_PATH after the workspace, so the
+    ament index finds rclpy and std_msgs (`ros2 pkg prefix rclpy`, `ros2 interface show`)."""
+    code = ("import os\n"
+            "from ament_index_python.packages import get_package_prefix, "
+            "get_package_share_directory\n"
+            "print(os.environ['AMENT_PREFIX_PATH'])\n"
+            "print(get_package_prefix('rclpy'))\n"
+            "print(get_package_share_directory('std_msgs'))\n"
+            "print(get_package_prefix('uav_policy_node'))\n")
+    out = subprocess.run(
+        ["bash", "-c", f"source .venv/bin/activate && source install/setup.bash && "
+                       f"python -c \"$0\"", code], cwd=ROOT, env=CLEAN,
+        capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    ament, rclpy_prefix, std_share, policy_prefix = out.stdout.splitlines()
+    parts = ament.split(os.pathsep)
+    assert str(VENV) in parts and parts[-1] == str(VENV), ament   # the underlay comes last
+    assert Path(rclpy_prefix) == VENV
+    assert (Path(std_share) / "msg" / "Header.msg").is_file()
+    assert Path(policy_prefix) == INSTALL / "uav_policy_node"      # the overlay wins
+    assert (VENV / "local_setup.bash").is_file()
+    assert f'COLCON_CURRENT_PREFIX="{VENV}"' in (INSTALL / "setup.bash").read_text()
+    assert workspace.chained_underlays(ROOT) == [VENV]
+
+
+def test_the_student_is_installed_and_found_through_the_ament_index_from_any_folder(tmp_path):
+    share = INSTALL / "uav_policy_node" / "share" / "uav_policy_node"
+    installed = share / "models" / "student.onnx"
+    assert installed.is_file()
+    assert installed.read_bytes() == (ROOT / "models" / "student.onnx").read_bytes()
+    env = workspace.workspace_env(ROOT, base=CLEAN)
+    code = ("from uav_policy_node.backend import make_backend\n"
+            "p = make_backend('onnx')\n"
+            "print(p.model_path)\n")
+    out = subprocess.run([str(VENV / "bin" / "python"), "-c", code], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert Path(out.stdout.strip()) == installed     # the share/ copy, not the source tree

@@ -96,3 +96,45 @@ def test_node_packages_depend_on_the_shared_package():
         runs = {d.name for d in manifest.exec_depends}
         assert SHARED in runs, package
         assert not runs & set(NODE_PACKAGES), package
+
+
+# ---------------------------------------------------------------- package.xml against imports
+ROS_PACKAGES = ROS_MODULES | {CORE, SHARED, *NODE_PACKAGES}
+# third-party module -> the rosdep key a package.xml names for it (python3-<the PyPI name>)
+ROSDEP_KEYS = {
+    "numpy": "python3-numpy", "yaml": "python3-yaml", "matplotlib": "python3-matplotlib",
+    "tqdm": "python3-tqdm", "onnxruntime": "python3-onnxruntime", "onnx": "python3-onnx",
+    "torch": "python3-torch", "rosbags": "python3-rosbags", "mcap": "python3-mcap",
+    "pymavlink": "python3-pymavlink", "google": "python3-google-genai",
+    "openai": "python3-openai", "httpx": "python3-httpx", "httpx2": "python3-httpx",
+}
+ALL_PYTHON_PACKAGES = (CORE, SHARED, *NODE_PACKAGES)
+
+
+def needed_keys(package: str) -> set[str]:
+    """The exec_depend keys ``package``'s own imports call for (stdlib and itself left out)."""
+    keys = set()
+    for path in package_files(package):
+        for name in imports_of(path, package):
+            top = name.split(".")[0]
+            if top in sys.stdlib_module_names or top == package:
+                continue
+            if top in ROS_PACKAGES:
+                keys.add(top)
+            else:
+                assert top in ROSDEP_KEYS, (f"{path.relative_to(ROOT)} imports {top}: add its "
+                                            "rosdep key to ROSDEP_KEYS and to package.xml")
+                keys.add(ROSDEP_KEYS[top])
+    return keys
+
+
+@pytest.mark.parametrize("package", ALL_PYTHON_PACKAGES)
+def test_package_xml_names_every_package_its_code_imports(package):
+    from catkin_pkg.package import parse_package
+
+    manifest = parse_package(str(SRC / package / "package.xml"))
+    runs = {d.name for d in manifest.exec_depends}
+    need = needed_keys(package)
+    assert need - runs == set(), f"src/{package}/package.xml lacks exec_depend {need - runs}"
+    stale = {d for d in runs & ROS_PACKAGES if d not in need and d != "uav_coverage_msgs"}
+    assert stale == set(), f"src/{package}/package.xml depends on {stale}, imported nowhere"

@@ -62,6 +62,8 @@ fi
 
 # --- 3. ROS wheel workarounds (idempotent, cheap: always checked) --------------------------
 "$VPY" "$ROOT/tools/patch_ros_wheels.py" "$VENV" | sed 's/^/[setup] /'
+# the venv as a ROS underlay (local_setup.*), so install/setup.bash chains it (AMENT_PREFIX_PATH)
+"$VPY" "$ROOT/tools/venv_underlay.py" "$VENV" | sed 's/^/[setup] /'
 
 # --- 4. the core package, editable, so .venv/bin/uav-coverage exists ----------------------
 CORE=src/uav_coverage_core
@@ -85,9 +87,9 @@ for setup_py in src/*/setup.py; do
     pkg_dir=$(dirname "$setup_py")
     skip+=(--skip "$pkg_dir/$(basename "$pkg_dir")")
 done
-SRC_HASH="$REQ_HASH-$(hash_of "${skip[@]}" src colcon.meta)"
+SRC_HASH="$REQ_HASH-$(hash_of "${skip[@]}" src colcon.meta tools/venv_underlay.py)"
 filter_colcon() {
-    # The venv is an underlay without colcon's local_setup files: colcon's warning about it is noise.
+    # An older venv without local_setup files (tools/venv_underlay.py): colcon's warning is noise.
     grep -v "in the environment variable AMENT_PREFIX_PATH doesn't contain any 'local_setup" || true
 }
 if stamp_ok "$BUILD_STAMP" "$SRC_HASH" && [[ -f install/setup.bash ]]; then

@@ -7,9 +7,20 @@
   <maintainer email="maintainers@uav-coverage.dev">UAV coverage maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- rosdep keys of the PyPI packages the core imports (pinned in requirements/*.txt);
+       torch, onnx and the LLM SDKs are imported only by training, export and the teacher -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-onnxruntime</exec_depend>
+  <exec_depend>python3-onnx</exec_depend>
+  <exec_depend>python3-torch</exec_depend>
+  <exec_depend>python3-rosbags</exec_depend>
+  <exec_depend>python3-mcap</exec_depend>
+  <exec_depend>python3-google-genai</exec_depend>
+  <exec_depend>python3-openai</exec_depend>
+  <exec_depend>python3-httpx</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -8,8 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>uav_coverage_msgs</exec_depend>
   <exec_depend>uav_coverage_core</exec_depend>
   <exec_depend>uav_coverage_ros</exec_depend>

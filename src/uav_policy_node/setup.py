@@ -7,6 +7,11 @@ from setuptools import find_packages, setup
 PACKAGE = "uav_policy_node"
 
 
+# The shipped student (the repository's models/student.onnx) goes to share/<pkg>/models, where
+# the onnx backend finds it through the ament index from any working directory.
+MODEL = os.path.join("..", "..", "models", "student.onnx")
+
+
 def _files(folder):
     """The files (not dot-files) directly in `folder`, to install under share/uav_policy_node/<folder>."""
     return sorted(p for p in glob(os.path.join(folder, "*")) if os.path.isfile(p))
@@ -21,6 +26,7 @@ setup(
         ("share/" + PACKAGE, ["package.xml"]),
         ("share/" + PACKAGE + "/launch", _files("launch")),
         ("share/" + PACKAGE + "/config", _files("config")),
+        ("share/" + PACKAGE + "/models", [MODEL] if os.path.isfile(MODEL) else []),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

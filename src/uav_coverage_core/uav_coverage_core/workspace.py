@@ -3,7 +3,8 @@
 The workspace root is the folder that holds `src/` and `install/` (colcon's isolated install,
 one prefix per package under `install/`). `workspace_env()` computes, from the `.dsv` files
 colcon writes into every prefix, the same PYTHONPATH, LD_LIBRARY_PATH, AMENT_PREFIX_PATH and
-CMAKE_PREFIX_PATH that `source install/setup.bash` gives, with no bash involved. It also puts
+CMAKE_PREFIX_PATH that `source install/setup.bash` gives (its chained underlay, the venv,
+included), with no bash involved. It also puts
 `.venv/bin` on PATH and does what the ROS wheels' bootstrap (`ros_wheels_bootstrapper.pth`) would
 do on every start of a venv Python: LD_LIBRARY_PATH gets `<venv>/lib` and the wheels'
 `site-packages/ros_*.libs` folders, and `_ROS_WHEELS_BOOTSTRAP_COMPLETE=1` skips its re-exec.
@@ -139,6 +140,31 @@ def _apply_dsv(env: dict[str, str], prefix: Path, dsv: Path, seen: set[Path]) ->
             env[name] = os.pathsep.join(current)
 
 
+def chained_underlays(root: Path) -> list[Path]:
+    """The underlay prefixes ``install/setup.bash`` sources before the workspace (colcon
+    chains every prefix of AMENT_PREFIX_PATH that has ``local_setup.*`` files at build time:
+    here the venv, made an underlay by ``tools/venv_underlay.py``), in sourcing order."""
+    setup = root / "install" / "setup.bash"
+    out = []
+    if setup.is_file():
+        # colcon's prefix_chain.bash: COLCON_CURRENT_PREFIX="/underlay" then its local_setup
+        for line in setup.read_text().splitlines():
+            line = line.strip()
+            if line.startswith('COLCON_CURRENT_PREFIX="/'):
+                out.append(Path(line.split('"')[1]))
+    return out
+
+
+def _apply_underlay(env: dict[str, str], prefix: Path, seen: set[Path]) -> None:
+    """What sourcing an underlay's ``local_setup.bash`` does: its ``local_setup.dsv`` when it
+    has one (the venv), else what every ROS underlay does, prepend it to AMENT_PREFIX_PATH."""
+    dsv = prefix / "local_setup.dsv"
+    if dsv.is_file():
+        _apply_dsv(env, prefix, dsv, seen)
+    else:
+        _prepend(env, "AMENT_PREFIX_PATH", [str(prefix)])
+
+
 def _prepend(env: dict[str, str], name: str, items: list[str]) -> None:
     rest = [c for c in _split(env.get(name)) if c not in items]
     env[name] = os.pathsep.join(items + rest)
@@ -158,6 +184,8 @@ def workspace_env(root: str | os.PathLike | None = None,
     if not packages:
         raise WorkspaceError(f"{root / 'install'} holds no colcon-built package: run `make setup`")
     seen: set[Path] = set()
+    for underlay in chained_underlays(root):
+        _apply_underlay(env, underlay, seen)
     for name in packages:
         prefix = root / "install" / name
         _apply_dsv(env, prefix, prefix / "share" / name / "package.dsv", seen)

@@ -4,8 +4,10 @@ A non-interactive ``ros2 launch`` (scripts, CI) forwards SIGINT to every node an
 second one; a user presses Ctrl-C twice. rclpy's handler turns the first SIGINT (or SIGTERM)
 into a context shutdown (spin ends); a second one used to raise ``KeyboardInterrupt`` inside
 the cleanup (``destroy_node``), printing a traceback and exiting -2. ``hold_signals`` makes
-further SIGINT / SIGTERM no-ops once cleanup has begun (the process is already on its way
-out), so the node always closes its files and exits 0.
+a further SIGINT a no-op once cleanup has begun (the process is already on its way out), so
+the node closes its files and exits 0. SIGTERM during cleanup keeps its default action (the
+process ends at once): the escalation of a supervisor (launch: SIGINT, then SIGTERM after
+``sigterm_timeout``; ``uav-coverage run --ros`` likewise) still ends a cleanup that hangs.
 """
 from __future__ import annotations
 
@@ -15,16 +17,17 @@ from typing import Callable
 
 from .params import ParamError
 
-_HELD = (signal.SIGINT, signal.SIGTERM)
-
 
 def hold_signals() -> None:
-    """From now on SIGINT and SIGTERM do nothing: the process is shutting down already."""
-    for sig in _HELD:
-        try:
-            signal.signal(sig, lambda *_: None)
-        except (ValueError, OSError):   # not the main thread: nothing to hold
-            pass
+    """From now on SIGINT does nothing (the process is shutting down already) and SIGTERM
+    ends the process at once (a supervisor insisting)."""
+    try:
+        # SIG_IGN, not a Python no-op: the interpreter resets its own handlers to SIG_DFL as
+        # it exits, and a SIGINT in those last moments would still kill the process (-2)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    except (ValueError, OSError):   # not the main thread: nothing to hold
+        pass
 
 
 def cleanup(*steps: Callable[[], None]) -> None:
@@ -36,12 +39,13 @@ def cleanup(*steps: Callable[[], None]) -> None:
             step()
         except KeyboardInterrupt:
             pass
+    hold_signals()   # rclpy's shutdown puts back the handlers it found
 
 
 def run_node(factory, name: str, args=None) -> None:
     """The ``main()`` of a node that spins on its own: init, build the node with
     ``factory()``, spin; a ``ParamError`` is logged (in the node's namespace) and exits 2;
-    Ctrl-C, SIGTERM and an external shutdown end quietly (a second signal too); the node's
+    Ctrl-C, SIGTERM and an external shutdown end quietly (a second Ctrl-C too); the node's
     ``close()`` (if it has one) runs before it is destroyed."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
@@ -58,6 +62,7 @@ def run_node(factory, name: str, args=None) -> None:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        hold_signals()   # first: a second SIGINT may already be on its way
         steps = []
         if node is not None:
             close = getattr(node, "close", None)

@@ -28,7 +28,7 @@ MISSION_TOPICS = {
     "/swarm/state": ("uav_coverage_msgs/msg/AgentStates", False),
     "/swarm/intents": ("uav_coverage_msgs/msg/Intent", False),
     "/swarm/intent_values": ("uav_coverage_msgs/msg/Intent", False),
-    "/swarm/status": ("uav_coverage_msgs/msg/MissionStatus", False),
+    "/swarm/status": ("uav_coverage_msgs/msg/MissionStatus", True),
     "/occupancy": ("nav_msgs/msg/OccupancyGrid", True),
     "/coverage": ("nav_msgs/msg/OccupancyGrid", True),
     "/swarm/markers": ("visualization_msgs/msg/MarkerArray", False),

@@ -68,10 +68,10 @@ PARAMS = (
     Param("max_retries", 2, "-", "re-decisions asked of a UAV whose intent broke a rule, per "
           "round; then it stays", 0, 10),
     Param("step_period_s", 0.0, "s", "least time between two states; 0: as fast as rounds "
-          "complete", 0.0, 60.0),
+          "complete (may be set while flying)", 0.0, 60.0, dynamic=True),
     Param("publish_markers", True, "-", "publish /swarm/markers (footprints and paths)"),
     Param("marker_period_s", 0.2, "s", "least time between two marker arrays (the final step "
-          "is always sent); 0: every step", 0.0, 60.0),
+          "is always sent); 0: every step (may be set while flying)", 0.0, 60.0, dynamic=True),
     Param("cell_size_m", 1.0, "m", "edge of one grid cell in the map frame", 0.01, 1000.0),
     Param("wait_for_subscribers", 0, "-", "start once /swarm/state has this many matched "
           "subscriptions; 0: one per UAV flying at step 0", 0, 1000),
@@ -133,7 +133,8 @@ class SimNode(Node):
         self.finished = False          # main() stops spinning once set (after linger_s)
         pub = self._publisher
         self.state_pub = pub(AgentStates, STATE_TOPIC, STATE)
-        self.status_pub = pub(MissionStatus, STATUS_TOPIC, RELIABLE)
+        # latched, depth 1: `ros2 topic echo /swarm/status --once` answers after the mission
+        self.status_pub = pub(MissionStatus, STATUS_TOPIC, LATCHED)
         self.occ_pub = pub(OccupancyGrid, "/occupancy", LATCHED)
         self.cov_pub = pub(OccupancyGrid, "/coverage", LATCHED)
         self.marker_pub = (pub(MarkerArray, "/swarm/markers", RELIABLE)

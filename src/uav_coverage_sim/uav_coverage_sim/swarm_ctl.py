@@ -75,7 +75,8 @@ def parser() -> argparse.ArgumentParser:
                    help="start cell [grid cell]; default: drawn by the simulator's seed")
     m = sub.add_parser("map", help="print one latched grid (/occupancy or /coverage)")
     m.add_argument("topic", nargs="?", default="/occupancy")
-    sub.add_parser("status", help="print the next /swarm/status")
+    sub.add_parser("status", help="print the latest /swarm/status (latched: the last one "
+                   "after the mission)")
     return ap
 
 
@@ -100,7 +101,7 @@ def main(argv=None) -> int:
                 {"success": False, "message": f"nothing on {args.topic} in {args.timeout:g} s"}
         else:
             s = wait_one(node, MissionStatus, "/swarm/status",
-                         QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE), args.timeout)
+                         LATCHED, args.timeout)
             out = status_json(s) if s is not None else \
                 {"success": False, "message": f"no /swarm/status in {args.timeout:g} s"}
     finally:

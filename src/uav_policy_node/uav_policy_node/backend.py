@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import os
 
 from uav_coverage_core.planners import registry
 from uav_coverage_core.planners.base import Planner
 
-# parameter name -> value, offered to a factory that accepts a keyword of that name
-OPTIONAL_KWARGS = ("model_path", "ort_threads", "seed")
+# node parameter -> the factory keyword it is offered as (to a factory that takes that keyword)
+OPTIONAL_KWARGS = {"model_path": "model_path", "ort_threads": "intra_op_threads",
+                   "seed": "seed"}
 
 
 def _factory(name: str):
@@ -20,25 +22,54 @@ def _factory(name: str):
     return factory
 
 
+MODEL_FILE = ("models", "student.onnx")   # under share/uav_policy_node (setup.py installs it)
+
+
+def installed_model() -> str:
+    """The student installed with this package (``share/uav_policy_node/models/student.onnx``,
+    found through the ament index, whatever the working directory); "" when not installed."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+    try:
+        path = os.path.join(get_package_share_directory("uav_policy_node"), *MODEL_FILE)
+    except PackageNotFoundError:
+        return ""
+    return path if os.path.isfile(path) else ""
+
+
 def make_backend(name: str, *, model_path: str = "", ort_threads: int = 1,
                  seed: int = 0) -> Planner:
-    """A planner for backend ``name``; ValueError naming the backend when it is unknown or
-    cannot load. ``model_path`` and ``ort_threads`` (ONNX Runtime intra-op threads, spinning
-    off) go to factories that take them; ``reset(seed)`` starts seeded planners."""
+    """A planner for backend ``name``; ValueError naming the parameter (``backend``, or
+    ``model_path`` for a model file that is missing, corrupt or of another version) when it
+    is unknown or cannot load: the node logs that one line and exits 2. ``model_path`` and
+    ``ort_threads`` (ONNX Runtime intra-op threads, spinning off; the student's keyword is
+    ``intra_op_threads``) go to factories that take them; an empty ``model_path`` is the
+    installed student (``installed_model``), else the core's default (the source tree, for a
+    checkout run without install); ``reset(seed)`` starts seeded planners."""
     if name not in registry.PLANNERS:
         raise ValueError(f"parameter 'backend' = {name!r} is unknown; choose one of: "
                          f"{', '.join(registry.planner_names())}")
-    offered = {"model_path": model_path, "ort_threads": ort_threads, "seed": seed}
+    offered = {OPTIONAL_KWARGS["model_path"]: model_path,
+               OPTIONAL_KWARGS["ort_threads"]: ort_threads, OPTIONAL_KWARGS["seed"]: seed}
     try:
         params = inspect.signature(_factory(name)).parameters
     except (TypeError, ValueError, ImportError, AttributeError):
         params = {}
     takes_any = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
+    if not model_path and ("model_path" in params or takes_any):
+        from uav_coverage_core.planners.student import MODEL_ENV   # honoured by the core
+
+        if not os.environ.get(MODEL_ENV):
+            model_path = offered["model_path"] = installed_model()
     kwargs = {k: v for k, v in offered.items()
               if (k in params or takes_any) and not (k == "model_path" and not v)}
     try:
         planner = registry.make_planner(name, **kwargs)
-    except (ValueError, TypeError, OSError, ImportError) as e:
-        raise ValueError(f"backend {name!r} cannot start: {e}") from None
+    except (ValueError, TypeError, OSError, ImportError, RuntimeError) as e:
+        # RuntimeError: StudentModelError (a missing, corrupt or wrong-version model file)
+        text = (str(e).strip().splitlines() or [repr(e)])[0]
+        if isinstance(e, RuntimeError) and model_path:
+            raise ValueError(f"parameter 'model_path' = {model_path!r}: {text}") from None
+        raise ValueError(f"parameter 'backend' = {name!r} cannot start: {text}") from None
     planner.reset(seed)
     return planner

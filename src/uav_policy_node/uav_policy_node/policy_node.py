@@ -90,7 +90,9 @@ class PolicyNode(Node):
         self.gate_t = time.monotonic()
         self.gate = self.create_timer(0.05, self._on_gate)
         self.watchdog = StateWatchdog(self, self.p["state_timeout_s"])
-        self.get_logger().info(f"UAV {self.uav_id}: backend {self.p['backend']}, chain wait "
+        model = getattr(planner, "model_path", None)
+        self.get_logger().info(f"UAV {self.uav_id}: backend {self.p['backend']}"
+                               + (f" (model {model})" if model else "") + ", chain wait "
                                f"{self.p['intent_deadline_s']:g} s")
 
     def _on_gate(self) -> None:

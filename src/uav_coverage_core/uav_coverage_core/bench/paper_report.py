@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import math
 import platform
+from pathlib import Path
 
 import numpy as np
 
 from ..scenario.table3 import TABLE3
-from .common import fmt, geomean, markdown_table, mean_steps, select
+from .common import fmt, geomean, markdown_table, mean_steps, repo_root, select
 
 TARGET_VS_BOUND = 1.8          # issue 6: student <= 1.8x the area lower bound
 TARGET_ROWS_AHEAD = 6          # ... and ahead of the paper's LLM on >= 6 of 7 rows
@@ -192,6 +193,18 @@ def report_markdown(data: dict, methods, cfg) -> str:
     return "\n".join(lines) + "\n"
 
 
+def shown_path(path, root=None) -> str:
+    """A folder or file as REPORT.md names it: relative to the repository when inside it,
+    else by its name alone (the machine's folders are nobody else's)."""
+    p = Path(str(path))
+    if not p.is_absolute():
+        return str(p)
+    try:
+        return str(p.resolve().relative_to(Path(root or repo_root()).resolve()))
+    except ValueError:
+        return p.name
+
+
 def leave_out_section(training) -> list[str]:
     """REPORT.md's "Leave-N-out training" section (nothing when the suite trained none)."""
     if not training:
@@ -199,10 +212,12 @@ def leave_out_section(training) -> list[str]:
     studs = training["students"]
     total = sum(st["train_s"] for st in studs.values() if st.get("status") != "done before")
     out = ["## Leave-N-out training", "",
-           f"One student per missing count N, trained by the suite on `{training['data']}` less "
+           f"One student per missing count N, trained by the suite on "
+           f"`{shown_path(training['data'])}` (the expert episodes of `uav-coverage collect`) less "
            f"every episode that starts with N UAVs (`uav-coverage train --exclude-uavs N "
            f"--epochs {training['epochs']} --threads 1`, {training['jobs']} at a time), exported "
-           f"to `{training['model_dir']}/leave_out_N.onnx`; the leave-N-out column of Table III "
+           f"to `{shown_path(training['model_dir'])}/leave_out_N.onnx`; the leave-N-out column "
+           "of Table III "
            f"flies them. Training this run: {training['wall_s']:.0f} s wall ({total:.0f} s of "
            "epochs summed over the students); a student done before is reused.", ""]
     rows = []

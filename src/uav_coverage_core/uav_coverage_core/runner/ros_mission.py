@@ -239,10 +239,13 @@ class RosMission:
             return None
 
     def check_nodes(self, status: Optional[dict]) -> None:
-        """RosMissionError when the simulator, the recorder or the teacher died, or a policy
-        node or MAVLink bridge died before the first round was over (a bad parameter, a
-        backend that cannot load, a bad connection). A policy node or bridge lost later only
-        gets a warning: the simulator flies on without it."""
+        """RosMissionError when the simulator, the recorder, the teacher or a policy node
+        exited (a bad parameter, a backend that cannot load, a crash), unless it was stopped
+        on purpose (``kill``): a policy node is required, as the launch file's
+        ``on_exit=Shutdown()`` makes it under ``ros2 launch``; the error stops the mission
+        (the context manager stops the simulator and every other node). A MAVLink bridge
+        that died before the first round was over (a bad connection) is fatal too; one lost
+        later only gets a warning: the simulator flies on without its vehicle."""
         for name, p in self.procs.items():
             if name in self.killed or p.popen is None or p.popen.poll() is None:
                 continue
@@ -250,7 +253,7 @@ class RosMission:
             if name == "sim" and rc == 0:
                 continue
             # a bridge's status 2 is a refusal (its vehicle's failsafe would do nothing): fatal
-            lossy = name.startswith("uav") or (name.startswith("bridge") and rc != 2)
+            lossy = name.startswith("bridge") and rc != 2
             if lossy and status is not None and status.get("step", 0) > 0:
                 if name not in self.warned:
                     self.warned.add(name)
