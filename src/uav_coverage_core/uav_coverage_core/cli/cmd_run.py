@@ -89,6 +89,16 @@ def _seconds(text: str) -> float:
     return value
 
 
+def _deadline(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
+    if not 0.01 <= value <= 60.0:     # sim_node's intent_deadline_s range
+        raise argparse.ArgumentTypeError(f"must be 0.01..60 seconds, got {value:g}")
+    return value
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", required=True, metavar="FILE",
                         help="scenario YAML file (grid, obstacles, UAVs, events, threshold)")
@@ -107,6 +117,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ros", action="store_true",
                         help="fly on ROS 2 (simulator and policy nodes) instead of headless")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--intent-deadline", type=_deadline, default=None, metavar="S",
+                        help="--ros: seconds a round waits for the UAVs' intents before the "
+                             "late ones stay (the simulator's intent_deadline_s, 0.01..60; "
+                             "default 1, or the teacher's for --policy llm); summary.json "
+                             "warns when rounds ran into it")
     from ..teacher.factory import TEACHER_BACKENDS
 
     parser.add_argument("--record-values", action="store_true",
@@ -289,6 +304,8 @@ def handle(args: argparse.Namespace) -> int:
             setattr(args, flag, None)   # a Namespace made without these flags
     check_mavlink(args, scenario)
     run_checks.check_student(args.policy)   # before any folder or process
+    if getattr(args, "intent_deadline", None) is not None and not args.ros:
+        raise CliError("--intent-deadline is for --ros runs (the simulator's round deadline)")
     if args.ros:
         run_checks.check_domain_env()
         run_checks.check_ros_limits(scenario, args.policy, bool(args.mavlink))

@@ -134,6 +134,8 @@ class RosMission:
         if self.env is None:
             self.env = self.child_env()
         self.status_path.unlink(missing_ok=True)
+        for old in (self.out_dir / "logs").glob("*.log"):
+            old.unlink()     # this run's logs only (the folder's lock keeps others out)
         if self.mavlink == "sim":                    # --mavlink sim: our vehicle model per UAV
             from .mavlink_args import start_sim_vehicles
             start_sim_vehicles(self)
@@ -333,6 +335,12 @@ def mission_of(args, flown: Path, out: Path, ids: tuple[int, ...]) -> RosMission
         if getattr(args, "llm_cache", None):
             teacher["cache_dir"] = str(Path(args.llm_cache).expanduser().resolve())
         extra = {"teacher_params": teacher, "deadline_s": deadline}
+    if getattr(args, "intent_deadline", None) is not None:   # run --intent-deadline S
+        extra["deadline_s"] = float(args.intent_deadline)
+        if "teacher_params" in extra:     # every UAV's decision still fits in one round
+            budget = round(0.9 * extra["deadline_s"] / max(len(ids), 1), 3)
+            extra["teacher_params"]["decision_budget_s"] = float(
+                min(extra["teacher_params"]["decision_budget_s"], max(budget, 0.1)))
     if getattr(args, "mavlink", None):
         extra.update(mavlink=args.mavlink, mavlink_params=getattr(args, "mavlink_params", {}),
                      bridge_linger_s=float(getattr(args, "mavlink_linger", None) or 0.0))
@@ -345,6 +353,19 @@ def mission_of(args, flown: Path, out: Path, ids: tuple[int, ...]) -> RosMission
 
 
 def run_ros_mission(args) -> int:
+    """``_fly(args)`` holding the ``--out`` folder's lock (``ros_guard.OutLock``): a second
+    run into the same folder is refused with one line, exit 2."""
+    from .ros_guard import OutLock, OutLockBusy
+    try:
+        lock = OutLock(Path(args.out)).acquire()
+    except OutLockBusy as e:
+        print(f"uav-coverage run --ros: error: {e}", file=sys.stderr)
+        return 2
+    with lock:
+        return _fly(args)
+
+
+def _fly(args) -> int:
     """The ``uav-coverage run --ros`` handler (``args``: scenario, policy, out, seed,
     max_steps, quiet; llm_backend, llm_model, llm_base_url, llm_cache for --policy llm;
     mavlink, mavlink_params, mavlink_linger, wait_for_arrival). Returns the exit status: 0
@@ -404,6 +425,12 @@ def run_ros_mission(args) -> int:
     data["ros"] = {"domain_id": mission.domain.id, "bag": str(mission.bag_dir),
                    "logs": str(out / "logs"), **data.get("ros", {})}
     data["ros"].update(getattr(mission, "report", dict)())   # --hosts: namespaces, faults
+    from .ros_guard import deadline_warning
+    late = deadline_warning(data, mission.deadline_s)
+    data["ros"]["intent_deadline_s"] = float(mission.deadline_s)
+    if late:
+        data.setdefault("warnings", []).append(late)
+        print(f"warning: {late}", file=sys.stderr)
     if mission.bridges:
         data["ros"]["mavlink"] = {str(u): next(a[12:] for a in argv if a.startswith(
             "connection:=")) for u, argv in mission.bridges}
