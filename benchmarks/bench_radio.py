@@ -15,6 +15,9 @@ Two formats side by side:
 - ``now``: bit grids, paths as int8 moves, intents without values (the values go to
   ``/swarm/intent_values``, which drones do not subscribe to), wait lists and plan fields.
 
+It also prints the sequential intent hops per round that decision waves leave (the longest
+chain of waits; strict chaining: one per UAV).
+
 Target (issue 12): <= 3 KB received per drone per round.
 
     .venv/bin/python benchmarks/bench_radio.py [--policy student] [--uavs 8] [--side 50]
@@ -50,7 +53,7 @@ def main(argv=None) -> int:
     from uav_coverage_core.planners.chain import Choice
     from uav_coverage_core.planners.plan_tracker import plan_fingerprint
     from uav_coverage_core.planners.registry import make_planner
-    from uav_coverage_core.planners.waves import rule_for, wait_lists
+    from uav_coverage_core.planners.waves import rule_for, wait_lists, wave_index
     from uav_coverage_core.runner.headless import run_mission
     from uav_coverage_core.scenario.model import Scenario, UavSpec
 
@@ -58,6 +61,7 @@ def main(argv=None) -> int:
     rows = {"before": [], "now": []}
     parts = {"state_before": [], "state_now": [], "intent_before": [], "intent_now": [],
              "values_now": []}
+    hops = []          # sequential intent hops per round with decision waves (strict: N)
     steps_total = 0
     for seed in args.seeds:
         sc = Scenario(f"radio-{seed}", seed, args.side, args.side,
@@ -67,6 +71,7 @@ def main(argv=None) -> int:
 
         def on_decide(world, snap, decisions):
             waits = wait_lists(snap, rule)
+            hops.append(max(wave_index(snap, waits).values()) + 1)
             old = len(serialize_message(messages.agent_states(world, stamp, packed=False)))
             new = len(serialize_message(messages.agent_states(world, stamp, packed=True,
                                                               waits=waits)))
@@ -99,7 +104,8 @@ def main(argv=None) -> int:
     out = {"policy": args.policy, "uavs": args.uavs, "grid": args.side, "seeds": args.seeds,
            "rounds": steps_total, "target_bytes": TARGET_BYTES,
            "received_per_drone_per_round": {k: stats(v) for k, v in rows.items()},
-           "payload_bytes": {k: stats(v) for k, v in parts.items()}}
+           "payload_bytes": {k: stats(v) for k, v in parts.items()},
+           "wave_rule": rule_for([args.policy]), "hops_per_round": stats(hops)}
     print(f"{args.uavs} UAVs on {args.side}x{args.side}, policy {args.policy}, "
           f"{steps_total} rounds over seeds {args.seeds}: CDR payload bytes")
     print(f"{'':48s}{'mean':>9s}{'p95':>9s}{'max':>9s}")
@@ -115,6 +121,9 @@ def main(argv=None) -> int:
                      ("now", "received per drone per round, now")):
         s = out["received_per_drone_per_round"][k]
         print(f"{label[:48]:48s}{s['mean']:9.0f}{s['p95']:9.0f}{s['max']:9.0f}")
+    h = out["hops_per_round"]
+    print(f"decision waves ({out['wave_rule']} rule): {h['mean']:.2f} sequential intent hops "
+          f"per round (p95 {h['p95']:.0f}, max {h['max']:.0f}); strict chaining: {args.uavs}")
     now = out["received_per_drone_per_round"]["now"]
     ok = now["max"] <= TARGET_BYTES
     print(f"target <= {TARGET_BYTES} B per drone per round (payload): "

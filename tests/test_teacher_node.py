@@ -273,10 +273,13 @@ def check_steps(rec, uavs: int, source: str, partial_ends: bool = False):
             after = by_step.get(deciding.pop(0).step + 1)   # its round's status
             assert after is None or list(after.status.missing) == list(range(uavs))
         assert len(deciding) >= 3
+    # ends: the first step, and the last two (the executor may take the next state before
+    # the intents that came just before it, and the cut may fall between them)
+    ends = (0, len(deciding) - 2, len(deciding) - 1) if partial_ends else ()
     for k, s in enumerate(deciding):
         first = [i for i in s.intents if i.attempt == 0]
         ids = sorted(i.uav_id for i in first)
-        if partial_ends and k in (0, len(deciding) - 1):
+        if k in ends:
             assert len(set(ids)) == len(ids) and set(ids) <= set(range(uavs)), s.step
         else:
             assert ids == list(range(uavs)), s.step
@@ -284,6 +287,8 @@ def check_steps(rec, uavs: int, source: str, partial_ends: bool = False):
         assert len(set(cells)) == len(cells)
         for i in first:
             v = i.values
+            if k in ends and not v.cells:
+                continue   # a cut bag may lose the values copy (/swarm/intent_values) at its ends
             assert v.cells == tuple(s.snapshot.actions(i.uav_id)) and i.cell in v.cells
             assert all(0 <= x <= 100 for x in v.scores) and all(v.reasons)
             assert i.source.startswith(source)

@@ -1,8 +1,9 @@
 """What the teacher node records: one rosbag2 bag (MCAP) per node run under ``bag_dir``.
 
 The bag holds the topics the student is trained from, as the CDR bytes that came over DDS:
-``/swarm/state`` (AgentStates), ``/swarm/intents`` (every Intent heard, with the values and
-reasons of every candidate) and ``/swarm/status``; beside them in the bag folder,
+``/swarm/state`` (AgentStates), ``/swarm/intents`` (every Intent heard, as the chain carries
+it), ``/swarm/intent_values`` (the same intents with the values and reasons of every candidate:
+the teacher's own, and the policy nodes' that publish them) and ``/swarm/status``; beside them in the bag folder,
 ``teacher_traces.jsonl`` (one line per decision: tries, errors, tokens, dollars, seconds).
 On close (SIGINT, SIGTERM, the end) the MCAP summary and ``metadata.yaml`` are written, the
 mission's costs stored in its ``custom_data``.
@@ -25,7 +26,8 @@ from typing import Callable, Optional
 
 from uav_coverage_core.bags import MissionBagWriter, needs_recovery, recover_bag
 from uav_coverage_core.bags.recover import RecoveryReport
-from uav_coverage_core.bags.typestore import mission_typestore
+from uav_coverage_core.bags.typestore import INTENT_TYPE, mission_typestore
+from uav_coverage_core.topics import INTENT_VALUES_TOPIC
 from uav_coverage_core.teacher.factory import trace_line
 
 TRACES_FILE = "teacher_traces.jsonl"
@@ -54,6 +56,8 @@ class MissionRecording:
         self.bag = MissionBagWriter(self.path, typestore=mission_typestore(msg_dir),
                                     chunk_size=int(chunk_kib) * 1024, flush_s=float(flush_s),
                                     custom_data=custom_data)
+        # the intents with their values (the chain's own carry none, to spare the radio)
+        self.bag.add_connection(INTENT_VALUES_TOPIC, INTENT_TYPE)
         self._traces = open(self.path / TRACES_FILE, "a", encoding="utf-8")
 
     def write(self, topic: str, data: bytes, t_ns: int) -> None:
