@@ -153,7 +153,13 @@ def test_start_only_parameters_are_read_only_and_a_dynamic_one_applies(env, doma
         rclpy.try_shutdown(context=ctx)
 
 
-def test_the_last_status_is_latched_for_a_late_subscriber(tmp_path, domain):
+def test_the_last_state_and_status_are_latched_for_a_late_subscriber(tmp_path, domain,
+                                                                      monkeypatch):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from uav_coverage_msgs.msg import AgentStates
+    from uav_coverage_ros import qos
+
     mission = RosMission(scenario(tmp_path), tmp_path / "run", uav_ids=(0, 1),
                          deadline_s=0.5, record=False, domain=domain)
     with mission:
@@ -165,10 +171,31 @@ def test_the_last_status_is_latched_for_a_late_subscriber(tmp_path, domain):
                               "10", "status"], env=mission.env, capture_output=True, text=True,
                              timeout=60)
         waited = time.monotonic() - t0
+        # a node that comes after the mission gets its final state at once, as a policy node
+        # started late gets the current one (it subscribes with qos.STATE)
+        monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx, domain_id=domain.id)
+        node = rclpy.create_node("late_joiner", context=ctx)
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(node)
+        states = []
+        node.create_subscription(AgentStates, "/swarm/state",
+                                 lambda m: states.append((int(m.step), len(m.decision_order))),
+                                 qos.STATE)
+        try:
+            end = time.monotonic() + 15
+            while not states and time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.1)
+        finally:
+            executor.shutdown()
+            node.destroy_node()
+            rclpy.try_shutdown(context=ctx)
     got = json.loads(out.stdout.strip().splitlines()[-1])
     assert out.returncode == 0 and got["success"], out.stdout + out.stderr
     assert got["done"] and got["step"] == final["step"]
     assert waited < 9.0
+    assert states and states[-1] == (final["step"], 0), states   # the final state: no order
 
 
 def test_a_policy_node_that_cannot_start_stops_the_mission(tmp_path, domain):
