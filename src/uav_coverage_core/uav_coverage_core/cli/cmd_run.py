@@ -9,6 +9,7 @@ from pathlib import Path
 from ..planners.registry import planner_names
 from ..runner.mission import (ARRIVAL_TIMEOUT_S, MissionInputError,  # noqa: F401 (re-exported)
                               load_mission_scenario, report_line, teacher_line)
+from ..hosts.cli import HOSTS_HELP, add_host_arguments, check_host_arguments
 from .errors import CliError
 
 HELP = "fly one mission and write summary.json, coverage.png and paths.png"
@@ -57,6 +58,8 @@ has reached its cell. --mavlink sim starts the project's own vehicle model (vehi
 ArduPilot-like by default) for every UAV on 127.0.0.1, so the whole loop runs with no
 hardware; --mavlink-param sim_speed=5 (sim_accel, sim_wind=N,E, sim_drop) sets the vehicles.
 """
+
+DESCRIPTION += "\n" + HOSTS_HELP
 
 LLM_POLICY = "llm"
 MAVLINK_LINGER_S = 10
@@ -164,6 +167,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                           "%g s a round, then a warning names the late ones), so the swarm "
                           "advances at the vehicles' speed; guided mode only "
                           "(default: it does not wait)" % ARRIVAL_TIMEOUT_S)
+    add_host_arguments(parser)
 
 
 def load(args: argparse.Namespace):
@@ -303,6 +307,7 @@ def handle(args: argparse.Namespace) -> int:
         if not hasattr(args, flag):
             setattr(args, flag, None)   # a Namespace made without these flags
     check_mavlink(args, scenario)
+    check_host_arguments(args, scenario)   # --hosts netns: flags, root, namespaces
     run_checks.check_student(args.policy)   # before any folder or process
     if getattr(args, "intent_deadline", None) is not None and not args.ros:
         raise CliError("--intent-deadline is for --ros runs (the simulator's round deadline)")
