@@ -20,6 +20,7 @@ run failed.
 
     source install/setup.bash   # only for --ros
     .venv/bin/python benchmarks/soak_teacher_garbage.py [--seeds 42 7] [--ros] [--json OUT]
+        [--backends gemini openai] [--runs headless no-breaker ros]
 """
 from __future__ import annotations
 
@@ -136,11 +137,13 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, nargs="+", default=[42])
     ap.add_argument("--backends", nargs="+", default=["gemini", "openai"])
     ap.add_argument("--ros", action="store_true", help="also fly it over ROS 2")
+    ap.add_argument("--runs", nargs="+", choices=["headless", "no-breaker", "ros"],
+                    help="only these runs (default: headless and no-breaker, and ros with --ros)")
     ap.add_argument("--json", type=Path, help="write the figures there")
     args = ap.parse_args(argv)
     rows: list[dict] = []
     tmp = Path(tempfile.mkdtemp(prefix="soak-teacher-"))
-    runs = ["headless", "no-breaker"] + (["ros"] if args.ros else [])
+    runs = args.runs or ["headless", "no-breaker"] + (["ros"] if args.ros else [])
     for seed in args.seeds:
         for api in args.backends:
             for name in runs:
@@ -168,7 +171,7 @@ def main(argv=None) -> int:
                       f"breaker_open_decisions={row['breaker_open_decisions']} "
                       f"requests={requests} wall={wall:.1f} s", flush=True)
                 if not ok:
-                    print(f"  exit {rc}: {tail}", flush=True)
+                    print(f"  exit {rc}: {tail}", flush=True)   # the run's last output
     kinds = collections.Counter()
     for r in rows:
         kinds.update(r["served"])

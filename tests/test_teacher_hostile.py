@@ -261,3 +261,30 @@ def test_a_headless_mission_against_a_garbage_server_flies_on_the_fallback(
     traces = [json.loads(x) for x in
               (tmp_path / "o" / "teacher_traces.jsonl").read_text().splitlines()]
     assert {x["breaker"] for x in traces} >= {"closed", "open"}
+
+
+class _Broken(OpenAIBackend):
+    def _attempt(self, prompt, timeout_s):
+        raise KeyError(KEY)   # a bug in a backend, its text holding the key
+
+
+def test_an_unexpected_backend_error_falls_back_without_the_key():
+    planner = LLMPlanner(_Broken("m", api_key=KEY, base_url="http://127.0.0.1:9/v1"),
+                         decision_budget_s=2)
+    v = planner.score(snapshot(), 1, {})
+    assert v.source == "openai+fallback:greedy"
+    error = planner.traces[0].errors[0]
+    assert error.startswith("backend KeyError") and KEY not in json.dumps(
+        planner.traces[0].to_dict())
+
+
+def test_a_cache_that_cannot_be_written_costs_the_cache_not_the_answer(tmp_path, monkeypatch):
+    from uav_coverage_core.teacher.cache import ResponseCache
+
+    def full(self, key, completion):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(ResponseCache, "put", full)
+    with FakeLLMServer("gemini") as server:
+        planner = LLMPlanner(backend(server), cache=tmp_path / "c", decision_budget_s=5)
+        assert planner.score(snapshot(), 1, {}).source == "gemini"

@@ -9,6 +9,7 @@ finish reason, token counts and model, never the API key.
 from __future__ import annotations
 
 import json
+import logging
 import os
 import tempfile
 import time
@@ -16,6 +17,8 @@ from pathlib import Path
 from typing import Optional, Union
 
 from .backends.base import Completion, LLMBackend
+
+log = logging.getLogger(__name__)
 
 
 class ResponseCache:
@@ -85,7 +88,11 @@ class CachedBackend(LLMBackend):
             return Completion(hit.text, hit.finish_reason, hit.input_tokens, hit.output_tokens,
                               time.monotonic() - t0, hit.model, 0, True)
         out = self.inner.complete(prompt, deadline=deadline)
-        self.cache.put(key, out)
+        try:
+            self.cache.put(key, out)
+        except OSError as e:   # a full or read-only disk costs the cache, not the answer
+            log.warning("teacher cache: could not store an answer in %s (%s)", self.cache.dir,
+                        e.strerror or e)
         return out
 
     def describe(self) -> dict:

@@ -187,6 +187,12 @@ class LLMPlanner(Planner):
                 rec.seconds = time.monotonic() - ta
                 trace.errors.append(rec.error)
                 break  # the backend has retried already; the fallback answers
+            except Exception as e:  # noqa: BLE001 - a backend bug must not end the mission
+                rec.error = (f"backend {type(e).__name__}: unexpected error (its text is not "
+                             "kept: it might hold the key)")
+                rec.seconds = time.monotonic() - ta
+                trace.errors.append(rec.error)
+                break
             cost = self.meter.record(comp.model, comp.input_tokens, comp.output_tokens,
                                      comp.seconds, cached=comp.cached)
             rec.cached, rec.finish_reason, rec.http_attempts = comp.cached, comp.finish_reason, comp.attempts
