@@ -11,6 +11,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>uav_coverage_msgs</exec_depend>
+  <exec_depend>uav_coverage_core</exec_depend>
   <exec_depend>uav_coverage_ros</exec_depend>
   <exec_depend>python3-pymavlink</exec_depend>
 

@@ -6,6 +6,7 @@
   ros__parameters:
     seed: -1                  # [-] -1: the scenario's seed
     max_steps: -1             # [steps] -1: the scenario's max_steps
+    min_separation: -1.0      # [cells] closest two UAVs may pass in the air; -1: the scenario's (default 1)
     intent_deadline_s: 1.0    # [s] wait for a round's intents (and for each re-decision)
     max_retries: 2            # [-] re-decisions asked after a rejection, per round
     step_period_s: 0.0        # [s] least time between two states; 0: as fast as rounds go
@@ -20,6 +21,7 @@
     wait_for_arrival: false   # [-] also wait each round for the vehicles (MAVLink bridges'
                               #     /uavN/arrived_step) to reach their cells
     arrival_timeout_s: 30.0   # [s] then go on without the vehicles not there yet
+    arrival_max_timeouts: 3   # [-] with wait_for_arrival: fail a UAV whose vehicle missed this many timeouts in a row; 0: never
     chaining: waves           # [-] strict | waves: wait only for the UAVs that can interact
     wave_rule: greedy         # [-] greedy (any policy-node backend) | local (expert, onnx, random)
     pack_state: true          # [-] /swarm/state with bit grids and paths as moves

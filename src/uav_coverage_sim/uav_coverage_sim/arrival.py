@@ -6,6 +6,10 @@ whose cell its vehicle has reached, -1: none yet) and ``/uavN/link_lost``. With
 reached its cell of step t (``arrived_step >= t``), a UAV whose link is lost is not waited
 for (its bridge asks the simulator to fail it), or ``arrival_timeout_s`` [s] after state t
 went out. Steps are world steps; UAVs are ids.
+
+A UAV whose vehicle missed the timeout is *lagging* (reported in the status) until a round in
+which it arrives; after ``max_timeouts`` timeouts in a row (the simulator's
+``arrival_max_timeouts``) it is failed through the same path as ``/swarm/fail_uav``.
 """
 from __future__ import annotations
 
@@ -18,6 +22,7 @@ class Arrivals:
     def __init__(self) -> None:
         self.steps: dict[int, int] = {}    # uav id -> latest arrived_step (a restarted bridge
         self.lost: set[int] = set()        # may go back to -1: the latest value counts)
+        self.timeouts: dict[int, int] = {}  # uav id -> arrival timeouts in a row
 
     def on_step(self, uav_id: int, step: int) -> None:
         self.steps[int(uav_id)] = int(step)
@@ -27,6 +32,20 @@ class Arrivals:
             self.lost.add(int(uav_id))
         else:
             self.lost.discard(int(uav_id))
+
+    def round_closed(self, uav_ids: Iterable[int], late: Iterable[int],
+                     max_timeouts: int) -> list[int]:
+        """A round of ``uav_ids`` closed with ``late`` still on their way: count the timeouts
+        in a row (an arrival resets it). Returns the UAVs that reached ``max_timeouts`` (0:
+        never), to be failed."""
+        late = set(late)
+        for u in uav_ids:
+            self.timeouts[u] = self.timeouts.get(u, 0) + 1 if u in late else 0
+        return sorted(u for u in late if max_timeouts > 0 and self.timeouts[u] >= max_timeouts)
+
+    def lagging(self) -> list[int]:
+        """The UAVs whose vehicle missed the latest arrival timeout(s)."""
+        return sorted(u for u, n in self.timeouts.items() if n > 0)
 
     def waiting(self, step: int, uav_ids: Iterable[int]) -> list[int]:
         """The UAVs of ``uav_ids`` (the alive ones of the round) whose vehicle has not reached

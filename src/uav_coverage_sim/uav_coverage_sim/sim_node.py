@@ -34,6 +34,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -88,6 +89,10 @@ PARAMS = (
           "reached its cell (/uavN/arrived_step of its MAVLink bridge)"),
     Param("arrival_timeout_s", 30.0, "s", "with wait_for_arrival: go on without the vehicles "
           "not there this long after the state went out", 0.1, 3600.0),
+    Param("min_separation", -1.0, "cells", "closest two UAVs may pass in the air when their "
+          "moves are flown at the same time (world.separation); -1: the scenario's", -1.0, 3.0),
+    Param("arrival_max_timeouts", 3, "-", "with wait_for_arrival: a UAV whose vehicle missed "
+          "this many arrival timeouts in a row is failed (as /swarm/fail_uav); 0: never", 0, 1000),
     Param("chaining", "waves", "-", "strict: every UAV waits for all before it; waves: only "
           "for those whose claims can change its decision (the same decisions)",
           choices=("strict", "waves")),
@@ -121,6 +126,8 @@ def load_world(p: dict) -> World:
         changes["seed"] = p["seed"]
     if p["max_steps"] > 0:
         changes["max_steps"] = p["max_steps"]
+    if p["min_separation"] >= 0:
+        changes["min_separation"] = p["min_separation"]
     return World(dataclasses.replace(scenario, **changes) if changes else scenario)
 
 
@@ -283,6 +290,7 @@ class SimNode(Node):
             self.deadline.reset()
             return
         if not self.p["wait_for_arrival"] or not self.arrivals.waiting(r.step, r.order):
+            self.arrivals.round_closed(r.order, (), 0)
             self._end_round()
             return
         left = self.p["arrival_timeout_s"] - (time.perf_counter() - self.last_state_t)
@@ -291,6 +299,7 @@ class SimNode(Node):
     def _on_arrival(self) -> None:
         r = self.round
         if self.arrival_timer is not None and not self.arrivals.waiting(r.step, r.order):
+            self.arrivals.round_closed(r.order, (), 0)
             self._end_round()
 
     def _on_arrival_timeout(self) -> None:
@@ -298,10 +307,16 @@ class SimNode(Node):
         if r is None or self.arrival_timer is None:
             return
         late = self.arrivals.waiting(r.step, r.order)
+        n = self.p["arrival_max_timeouts"]
+        failing = self.arrivals.round_closed(r.order, late, n)
         if late:
             self.get_logger().warning(
                 f"step {r.step}: the vehicle(s) of UAV(s) {late} did not reach their cells "
                 f"within {self.p['arrival_timeout_s']:g} s; the swarm goes on without them")
+        for uid in failing:   # served at this step boundary, as a /swarm/fail_uav call
+            self.get_logger().warning(f"UAV {uid}: its vehicle missed {n} arrival timeouts in "
+                                      "a row; failing it")
+            self.requests.submit("fail", SimpleNamespace(uav_id=uid))
         self._end_round()
 
     def _end_round(self) -> None:
@@ -381,7 +396,8 @@ class SimNode(Node):
         data = {"step": s.step, "coverage": s.coverage, "threshold": s.threshold,
                 "reached": s.reached, "done": s.done, "steps_to_threshold": s.steps_to_threshold,
                 "alive": list(s.alive), "missing": list(s.missing), "rejected": list(s.rejected),
-                "round_time_ms": s.round_time_ms, "plan_disagreements": s.plan_disagreements}
+                "round_time_ms": s.round_time_ms, "plan_disagreements": s.plan_disagreements,
+                "lagging": self.arrivals.lagging()}
         tmp = f"{path}.tmp"
         with open(tmp, "w") as f:
             json.dump(data, f)

@@ -37,6 +37,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profi
 from std_msgs.msg import Bool, Int32
 from uav_coverage_msgs.msg import AgentStates
 from uav_coverage_msgs.srv import FailUav
+from uav_coverage_core.world.msg_codec import moves_path
 from uav_coverage_ros.params import Param, ParamError, declare_all
 from uav_coverage_ros.run import run_node
 
@@ -104,6 +105,16 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 STATES = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
 
 
+def state_path(msg: AgentStates, me, width: int) -> tuple:
+    """The cells UAV ``me`` has flown, oldest first: from its ``moves`` in a packed state
+    (``AgentStates.packed``: ``path`` is empty), else from its row-major ``path``."""
+    if me is None:
+        return ()
+    if getattr(msg, "packed", False):
+        return moves_path(me.x, me.y, me.moves, width)
+    return tuple((int(i) % width, int(i) // width) for i in me.path)
+
+
 class FailsafeRefused(ParamError):
     """The vehicle's link-loss failsafe would do nothing: the bridge does not fly it."""
 
@@ -165,7 +176,7 @@ class BridgeNode(Node):
             done=len(msg.decision_order) == 0,
             cell=(int(me.x), int(me.y)) if me is not None else None,
             alive=bool(me.alive) if me is not None else False,
-            path=tuple((int(i) % w, int(i) // w) for i in me.path) if me is not None else ())
+            path=state_path(msg, me, w))
         self.core.on_state(view, time.monotonic())
 
     def _tick(self) -> None:
