@@ -5,6 +5,7 @@ grid: {width: 30, height: 25}
 threshold: 0.99
 max_steps: 300
 on_failure: lose_coverage        # or keep_coverage
+min_separation: 1.0              # [cells] closest two UAVs may pass in the air (0: swaps only)
 obstacles:
   static: [[3, 4], [3, 5]]       # cells [x, y]
   dynamic: {count: 4, move_prob: 0.3, appear_rate: 0.01, lifetime: 10}
