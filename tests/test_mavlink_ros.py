@@ -111,9 +111,10 @@ class Watcher:
                 break
 
     def path(self, uid):
+        from uav_mavlink_bridge.bridge_node import state_path
+
         a = next(a for a in self.state.agents if a.id == uid)
-        w = self.state.width
-        return [(int(i) % w, int(i) // w) for i in a.path], bool(a.alive)
+        return list(state_path(self.state, a, self.state.width)), bool(a.alive)
 
     def close(self):
         self.executor.shutdown(timeout_sec=1)
