@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 from typing import Optional
 
+from ..runner.ros_processes import RosMissionError
 from .link import Link
 from .medium import MediumClient
 
@@ -32,8 +33,9 @@ REGISTRY = Path("/run/uav_coverage_hosts")
 READY_TIMEOUT_S = 10.0
 
 
-class HostsError(RuntimeError):
-    """The namespaces or the medium cannot be made; the message says why (one line)."""
+class HostsError(RosMissionError):
+    """The namespaces or the medium cannot be made; the message says why (one line). A
+    RosMissionError, so ``run --ros`` reports it as one line and exits 1."""
 
 
 def _ip(*args: str, check: bool = True) -> subprocess.CompletedProcess:
