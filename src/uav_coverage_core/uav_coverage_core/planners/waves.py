@@ -14,6 +14,11 @@ What a claim reaches, per decision input (each is checked by ``tests/test_waves.
   ``i``: ``d <= r_i + r_j``.
 - ``near_uav`` (within 1 of another UAV's next cell, the claim or else the current cell):
   ``d <= r_i + r_j + 1``.
+- separation in the air (``world.separation``, in the blocked cells): ``i``'s move (within
+  ``r_i`` of ``p_i``) against ``j``'s claimed move (within ``r_j`` of ``p_j``) is only checked
+  when their boxes come closer than ``max(min_separation, 1)``: ``d < r_i + r_j +
+  max(min_separation, 1)``, inside the local reach for ``min_separation <= 3`` (the loader's
+  bound); a larger one widens the reach accordingly.
 - the gains (greedy, expert, sweep, the student's ``gain_unclaimed``): the footprints at ``i``'s
   candidates (within ``2 r_i`` of ``p_i``) meet ``j``'s claimed footprint: ``d <= 2 r_i + 2 r_j``.
 - the student's ``compactness`` (the boundary of the cells still to cover, looked at one cell
@@ -99,6 +104,7 @@ def wait_lists(snap: Snapshot, rule: str = GREEDY) -> dict[int, tuple[int, ...]]
     pos = np.asarray([a.cell for a in agents], dtype=np.int64).reshape(-1, 2)
     radii = np.asarray([a.radius for a in agents], dtype=np.int64)
     out: dict[int, tuple[int, ...]] = {}
+    sep = max(float(getattr(snap, "min_separation", 0.0)), 1.0)   # [cells] world.separation
     todo = None
     if rule == GREEDY:
         todo = ~snap.obstacles & ~snap.covered
@@ -112,7 +118,7 @@ def wait_lists(snap: Snapshot, rule: str = GREEDY) -> dict[int, tuple[int, ...]]
             out[a.id] = tuple(b.id for b in agents[:k])
             continue
         d = np.abs(pos[:k] - pos[k]).max(axis=1)
-        need = d <= 2 * (radii[:k] + radii[k]) + 1
+        need = (d <= 2 * (radii[:k] + radii[k]) + 1) | (d < radii[:k] + radii[k] + sep)
         if rule == GREEDY and not need.all():
             rest = todo & ~_box_union(todo.shape, [b.cell for b in agents[:k]],
                                       [b.radius for b in agents[:k]])
