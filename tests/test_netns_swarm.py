@@ -80,6 +80,8 @@ def test_faults_over_lossy_links_reach_tau_with_nothing_left(tmp_path):
     back = [s.step for s in steps if s.step > max(killed + cut) and s.status is not None
             and len(s.status.missing) == 0]
     assert back, "no full round after the faults"      # both decide again afterwards
+    disagree = data["ros"].get("plan_disagreements", {})   # {step: intents off the swarm's plan}
+    assert not [t for t in disagree if int(t) >= back[0]], disagree   # 0 after recovery
     assert "fault: partition uav2" in p.stderr
     assert data["ros"]["hosts"]["dds_profile"].endswith("fastdds_radio.xml")   # lossy: resend fast
     assert leftovers(manifest(out)) == []
