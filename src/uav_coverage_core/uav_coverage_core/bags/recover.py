@@ -186,3 +186,13 @@ def recover_all(root: str | Path, **kwargs) -> list[RecoveryReport]:
     if root.is_dir():
         found += [d for d in sorted(root.rglob("*")) if d.is_dir() and needs_recovery(d)]
     return [recover_bag(d, **kwargs) for d in found]
+
+
+def merge_bags(folders, dst: str | Path) -> tuple[int, dict[str, int]]:
+    """Write every message of the .mcap files of bag ``folders`` (complete or cut, e.g. the
+    parts of a restarted recorder) into one new complete bag ``dst``, in time order:
+    ``(messages, {topic: count})``."""
+    scans = [scan_mcap(f) for d in folders for f in sorted(Path(d).glob("*.mcap"))]
+    if not scans:
+        raise FileNotFoundError(f"no .mcap file in {', '.join(map(str, folders))}")
+    return _write_bag(scans, Path(dst))

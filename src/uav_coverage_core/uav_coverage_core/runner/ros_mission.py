@@ -97,6 +97,7 @@ class RosMission:
     procs: dict[str, NodeProcess] = field(default_factory=dict)
     killed: set = field(default_factory=set)   # nodes stopped on purpose (``kill``)
     warned: set = field(default_factory=set)
+    recorder_restarts: list = field(default_factory=list)   # ``ros_recorder``: [{step, ...}]
 
     @property
     def bag_dir(self) -> Path:
@@ -253,6 +254,10 @@ class RosMission:
                 continue
             rc = p.popen.returncode
             if name == "sim" and rc == 0:
+                continue
+            if name == "recorder" and self.record:   # telemetry: fly on, record anew
+                from .ros_recorder import restart_recorder
+                restart_recorder(self, rc, status)
                 continue
             # a bridge's status 2 is a refusal (its vehicle's failsafe would do nothing): fatal
             lossy = name.startswith("bridge") and rc != 2
@@ -421,7 +426,15 @@ def _fly(args) -> int:
     finally:
         if bar is not None:
             bar.close()
+    from .ros_recorder import merge_parts
+    recorder = merge_parts(mission)        # parts of a restarted recorder -> one bag
     data = summary_from_bag(mission.bag_dir, scenario, args.policy, wall_s=wall_s)
+    if recorder is not None:
+        recorder["lost_steps"] = data["ros"]["state_gaps"]
+        data["ros"]["recorder"] = recorder
+        data.setdefault("warnings", []).append(
+            f"the recorder was restarted {len(recorder['restarts'])} time(s); the states of "
+            f"steps {recorder['lost_steps']} were not recorded (their moves are not audited)")
     data["ros"] = {"domain_id": mission.domain.id, "bag": str(mission.bag_dir),
                    "logs": str(out / "logs"), **data.get("ros", {})}
     data["ros"].update(getattr(mission, "report", dict)())   # --hosts: namespaces, faults

@@ -29,12 +29,15 @@ def step_records(record: MissionRecord) -> tuple[list[dict], list[StepRecord], l
     of the alive UAVs at the i-th recorded step; one StepRecord per pair of consecutive steps;
     failures and joins as the world logs them ({step, fail} / {step, join, cell})."""
     steps = record.steps
-    positions = [{uid: (int(a.x), int(a.y)) for uid, a in _agents(s.states).items() if a.alive}
-                 for s in steps]
+    recorded = [{uid: (int(a.x), int(a.y)) for uid, a in _agents(s.states).items() if a.alive}
+                for s in steps]
+    positions = _dense_positions(steps, recorded)
     records: list[StepRecord] = []
     events: list[dict] = []
     for i in range(len(steps) - 1):
         s0, s1 = steps[i], steps[i + 1]
+        if int(s1.step) != int(s0.step) + 1:
+            continue      # states lost between them (a recorder restart): no step to audit
         a0, a1 = _agents(s0.states), _agents(s1.states)
         final: dict[int, object] = {}
         first_ms: dict[int, float] = {}
@@ -42,24 +45,47 @@ def step_records(record: MissionRecord) -> tuple[list[dict], list[StepRecord], l
             final[rec.uav_id] = rec
             if rec.attempt == 0:
                 first_ms.setdefault(rec.uav_id, rec.decision_time_ms)
-        before = positions[i]
+        before = recorded[i]
         executed = {uid: (int(a1[uid].x), int(a1[uid].y)) for uid in before if uid in a1}
         records.append(StepRecord(
             step=int(s0.step), before=before,
             radii={uid: int(a0[uid].radius) for uid in before},
             intents={uid: r.cell for uid, r in final.items() if uid in before},
             values={uid: r.values for uid, r in final.items() if uid in before},
-            executed=executed, after=positions[i + 1],
+            executed=executed, after=recorded[i + 1],
             obstacles_before=s0.snapshot.obstacles, obstacles_after=s1.snapshot.obstacles,
             decision_s=sum(first_ms.values()) / 1e3))
         for uid in sorted(before):
             if uid in a1 and not a1[uid].alive:
                 events.append({"step": int(s1.step), "fail": uid})
-        for uid in sorted(positions[i + 1]):
+        for uid in sorted(recorded[i + 1]):
             if uid not in before:
                 events.append({"step": int(s1.step), "join": uid,
-                               "cell": list(positions[i + 1][uid])})
+                               "cell": list(recorded[i + 1][uid])})
     return positions, records, events
+
+
+def _dense_positions(steps, recorded: list[dict]) -> list[dict]:
+    """One {uav: cell} per step from step 0 to the last recorded: a step whose state was
+    lost (a recorder restart) is rebuilt from the next recorded snapshot's paths (every UAV's
+    path holds one cell per step since it started)."""
+    if not steps:
+        return []
+    by_step = {int(s.step): (s, cells) for s, cells in zip(steps, recorded)}
+    out: list[dict] = []
+    nxt = None
+    for t in range(int(steps[-1].step), -1, -1):    # from step 0: a cut bag may start later
+        if t in by_step:
+            nxt = by_step[t][0]
+            out.append(by_step[t][1])
+            continue
+        cells = {}
+        for a in nxt.snapshot.agents:
+            k = len(a.path) - 1 - (int(nxt.step) - t)
+            if k >= 0:
+                cells[a.id] = tuple(a.path[k])
+        out.append(cells)
+    return out[::-1]
 
 
 def rejection_counts(bag_dir: Path) -> dict[str, int]:
@@ -71,6 +97,8 @@ def rejection_counts(bag_dir: Path) -> dict[str, int]:
     counts = {k: 0 for k in REASON_CODES}
     with AnyReader([Path(bag_dir)], default_typestore=mission_typestore()) as reader:
         conns = [c for c in reader.connections if c.topic.endswith("/rejection")]
+        if not conns:     # (rosbags reads every topic for an empty list)
+            return counts
         for conn, _, raw in reader.messages(connections=conns):
             msg = reader.deserialize(raw, conn.msgtype)
             counts[reason_kind(msg.reason)] += 1
@@ -100,7 +128,7 @@ def summary_from_bag(bag_dir: str | Path, scenario: Scenario, policy: str,
     if not record.steps:
         raise ValueError(f"the bag {bag_dir} holds no /swarm/state: the mission never started")
     numbers = [s.step for s in record.steps]
-    gaps = sorted(set(range(numbers[0], numbers[-1] + 1)) - set(numbers))
+    gaps = sorted(set(range(0, numbers[-1] + 1)) - set(numbers))   # a restarted recorder's loss
     positions, records, events = step_records(record)
     events = _with_blocked_joins(events, scenario, int(record.steps[-1].step))
     last = record.steps[-1].states
