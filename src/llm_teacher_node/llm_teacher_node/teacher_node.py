@@ -224,7 +224,10 @@ class TeacherNode(Node):
         return (f"{r['decisions']} decisions, {r['calls']} calls ({r['cache_hits']} cached), "
                 f"{r['input_tokens']} in + {r['output_tokens']} out tokens, "
                 f"${r['dollars']:.4f}, {r['seconds']:.2f} s in calls (median decision "
-                f"{med:.3f} s), {r['fallbacks']} fallbacks, {r['corrections']} corrections")
+                f"{med:.3f} s), {r['fallbacks']} fallbacks, {r['corrections']} corrections"
+                + (f", the circuit breaker opened {r['breaker_openings']}x and answered "
+                   f"{r['breaker_open_decisions']} decisions by the fallback"
+                   if r.get("breaker_openings") else ""))
 
     def close(self) -> None:
         """Log the totals and close the bag (metadata.yaml written). Called after a signal
