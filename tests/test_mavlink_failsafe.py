@@ -107,8 +107,9 @@ def test_the_vehicles_failsafe_does_nothing_when_disabled():
         peer.stop()
 
 
-@pytest.mark.parametrize("ptype,value", [(M.MAV_PARAM_TYPE_INT32, 3), (M.MAV_PARAM_TYPE_INT32, 70000),
-                                         (M.MAV_PARAM_TYPE_INT8, -5), (M.MAV_PARAM_TYPE_REAL32, 2.5)])
+@pytest.mark.parametrize("ptype,value", [
+    (M.MAV_PARAM_TYPE_INT32, 3), (M.MAV_PARAM_TYPE_INT32, 70000), (M.MAV_PARAM_TYPE_INT8, -5),
+    (M.MAV_PARAM_TYPE_REAL32, 2.5)])
 @pytest.mark.parametrize("by_bytes", [False, True])
 def test_param_values_round_trip_through_pymavlink(ptype, value, by_bytes):
     enc = M.MAVLink(None, srcSystem=1, srcComponent=1)
