@@ -152,3 +152,32 @@ def test_run_ros_mavlink_sim_refuses_a_vehicle_without_failsafe(tmp_path):
     assert r.returncode == 1, r.stdout + r.stderr
     assert "exited with status 2" in r.stderr and "mission refused: FS_GCS_ENABLE = 0" in r.stderr
     assert processes_mentioning(str(out)) == []
+
+
+def test_a_drifting_vehicle_is_seen_off_its_cell_by_the_bridge():
+    """Wind stronger than the controller holds (gain 1/s: 3 m/s settles 3 m downwind, past the
+    1 m arrival tolerance) and a pilot's push: the bridge's position follows the vehicle and
+    'arrived' drops, so a simulator waiting for arrival sees it lag."""
+    from mavlink_peer import AutopilotPeer
+
+    peer = AutopilotPeer(0, gain=1.0, accel_mps2=5.0, speed_mps=10.0).start()
+    try:
+        core = make_core(peer)
+        path = [(0, 0), (1, 0)]
+        feed = PathFeed(path, period_s=0.3)            # one feed: the same mission throughout
+        assert run(core, lambda: flown(core, path[-1]), 30, feed)
+        peer.wind = (0.0, 3.0)                                  # 3 m/s toward east
+        assert run(core, lambda: not core.arrived, 10, feed)
+        run(core, lambda: False, 6.0, feed)   # it settles downwind
+        n, e, _ = peer.body.pos
+        goal_n, goal_e, _ = peer.body.goal
+        assert abs(math.hypot(n - goal_n, e - goal_e) - 3.0) < 0.3      # wind / gain
+        p = core.position
+        off_m = CELL_M * math.dist((p.fx, p.fy), path[-1])
+        assert abs(off_m - 3.0) < 0.4 and not core.arrived
+        peer.wind = (0.0, 0.0)
+        assert run(core, lambda: core.arrived, 15, feed)   # back on it
+        peer.displace(0.0, -4.0)                                # a pilot pushes it 4 m west
+        assert run(core, lambda: not core.arrived, 3, feed)
+    finally:
+        peer.stop()
