@@ -42,7 +42,7 @@ def test_the_loader_refuses_an_id_the_policy_node_cannot_take():
 
 
 def test_the_copied_limits_equal_the_nodes_declarations():
-    from uav_coverage_sim.sim_node import PARAMS as SIM
+    from uav_coverage_sim.sim_params import PARAMS as SIM
     from uav_mavlink_bridge.bridge_node import PARAMS as BRIDGE
     from uav_policy_node.policy_node import PARAMS as POLICY
 

@@ -33,7 +33,6 @@ import os
 import sys
 import threading
 import time
-from pathlib import Path
 from types import SimpleNamespace
 
 import rclpy
@@ -44,91 +43,25 @@ from uav_coverage_msgs.msg import AgentStates, Intent, MissionStatus, Rejection
 from visualization_msgs.msg import MarkerArray
 
 from uav_coverage_core.planners.plan_tracker import disagreements
-from uav_coverage_core.planners.waves import RULES, wait_lists
-from uav_coverage_core.world.world import World
+from uav_coverage_core.planners.waves import wait_lists
 from uav_coverage_ros import qos
 from uav_coverage_ros.events import NO_PUB_EVENTS, NO_SUB_EVENTS
 from uav_coverage_ros.intent_cdr import read_intent
 from uav_coverage_ros.names import (INTENT_TOPIC, STATE_TOPIC, STATUS_TOPIC, rejection_topic,
                                     uav_namespace)
-from uav_coverage_ros.params import Param, ParamError, declare_all
+from uav_coverage_ros.params import ParamError, declare_all
 from uav_coverage_ros.run import cleanup, error_logger
 
 from . import messages
 from .arrival import Arrivals, subscribe_flags
 from .lockstep import Round, apply_fail, apply_join, stale_conflict
+from .sim_params import PARAMS, load_world
 from .sim_services import RequestQueue, SimServices
-
-PARAMS = (
-    Param("scenario", "", "path", "scenario YAML file to fly (required)"),
-    Param("seed", -1, "-", "seed for starts and dynamic obstacles; -1: the scenario's",
-          -1, 2**31 - 1),
-    Param("max_steps", -1, "steps", "stop after this many steps; -1: the scenario's", -1, 10**6),
-    Param("intent_deadline_s", 1.0, "s", "how long a round waits for the intents (and each "
-          "re-decision after a rejection) before the UAVs without one stay", 0.01, 60.0),
-    Param("max_retries", 2, "-", "re-decisions asked of a UAV whose intent broke a rule, per "
-          "round; then it stays", 0, 10),
-    Param("step_period_s", 0.0, "s", "least time between two states; 0: as fast as rounds "
-          "complete (may be set while flying)", 0.0, 60.0, dynamic=True),
-    Param("publish_markers", True, "-", "publish /swarm/markers (footprints and paths)"),
-    Param("marker_period_s", 0.2, "s", "least time between two marker arrays (the final step "
-          "is always sent); 0: every step (may be set while flying)", 0.0, 60.0, dynamic=True),
-    Param("cell_size_m", 1.0, "m", "edge of one grid cell in the map frame", 0.01, 1000.0),
-    Param("wait_for_subscribers", 0, "-", "start once /swarm/state has this many matched "
-          "subscriptions; 0: one per UAV flying at step 0", 0, 1000),
-    Param("wait_for_publishers", 0, "-", "and /swarm/intents this many matched publishers; "
-          "0: one per UAV flying at step 0", 0, 1000),
-    Param("start_timeout_s", 30.0, "s", "start anyway after this long without them", 0.0, 600.0),
-    Param("start_settle_s", 0.5, "s", "extra wait once they are matched, so every policy node "
-          "also hears the others", 0.0, 10.0),
-    Param("linger_s", -1.0, "s", "after the mission: exit after this long; -1: serve until "
-          "shut down", -1.0, 3600.0),
-    Param("status_file", "", "path", "if set, a JSON file rewritten every step (step, coverage, "
-          "done, ...) for supervisors without ROS"),
-    Param("wait_for_arrival", False, "-", "a round also waits until every alive UAV's vehicle "
-          "reached its cell (/uavN/arrived_step of its MAVLink bridge)"),
-    Param("arrival_timeout_s", 30.0, "s", "with wait_for_arrival: go on without the vehicles "
-          "not there this long after the state went out", 0.1, 3600.0),
-    Param("min_separation", -1.0, "cells", "closest two UAVs may pass in the air when their "
-          "moves are flown at the same time (world.separation); -1: the scenario's", -1.0, 3.0),
-    Param("arrival_max_timeouts", 3, "-", "with wait_for_arrival: a UAV whose vehicle missed "
-          "this many arrival timeouts in a row is failed (as /swarm/fail_uav); 0: never", 0, 1000),
-    Param("chaining", "waves", "-", "strict: every UAV waits for all before it; waves: only "
-          "for those whose claims can change its decision (the same decisions)",
-          choices=("strict", "waves")),
-    Param("wave_rule", "greedy", "-", "with waves, the reach rule: greedy (safe for every "
-          "policy-node backend), local (expert, onnx/student, random only), strict",
-          choices=RULES),
-    Param("pack_state", True, "-", "send /swarm/state with bit grids and paths as moves "
-          "(false: a byte per cell and index paths, as older versions)"),
-)
 
 # QoS (uav_coverage_ros.qos): maps and the state latched (REP-2003) so a late joiner gets them.
 RELIABLE, LATCHED, INTENTS, STATE = qos.RELIABLE, qos.LATCHED, qos.INTENTS, qos.STATE_PUB
 STATUS_FILE_PERIOD_S = 0.1   # [s] the status file is rewritten at most this often (and at the end)
 
-
-def load_world(p: dict) -> World:
-    """The world of parameter ``scenario`` with the ``seed``/``max_steps`` overrides."""
-    from uav_coverage_core.scenario.loader import load_scenario
-
-    path = p["scenario"]
-    if not path:
-        raise ParamError("parameter 'scenario' is required: the path of a scenario YAML file")
-    if not Path(path).is_file():
-        raise ParamError(f"parameter 'scenario': no such file {path}")
-    try:
-        scenario = load_scenario(path)
-    except ValueError as e:
-        raise ParamError(f"parameter 'scenario' ({path}) does not validate: {e}") from None
-    changes = {}
-    if p["seed"] >= 0:
-        changes["seed"] = p["seed"]
-    if p["max_steps"] > 0:
-        changes["max_steps"] = p["max_steps"]
-    if p["min_separation"] >= 0:
-        changes["min_separation"] = p["min_separation"]
-    return World(dataclasses.replace(scenario, **changes) if changes else scenario)
 
 
 class SimNode(Node):

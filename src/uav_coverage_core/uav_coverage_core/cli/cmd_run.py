@@ -318,7 +318,7 @@ def handle(args: argparse.Namespace) -> int:
             make_llm_teacher(args)   # the same clear errors (key, model, URL) before any node
         try:
             from ..runner import ros_mission
-            from ..runner.ros_mission import run_ros_mission
+            from ..runner.ros_run import run_ros_mission
         except ModuleNotFoundError as e:
             if e.name == "uav_coverage_core.runner.ros_mission":
                 raise CliError("--ros needs uav_coverage_core.runner.ros_mission, which this "
