@@ -268,7 +268,8 @@ def test_writer_generic_api_and_errors(tmp_path):
         msg = T[ts.STATUS_TYPE](header=hdr, step=4, coverage=0.5, threshold=0.9, reached=False,
                                 done=False, steps_to_threshold=-1,
                                 alive=np.array([1], np.uint32), missing=np.array([], np.uint32),
-                                rejected=np.array([], np.uint32), round_time_ms=2.0)
+                                rejected=np.array([], np.uint32), round_time_ms=2.0,
+                                plan_disagreements=0)
         w.write("/x/status", None, msg, 1_000_000_005)               # a rosbags object
         w.write("/y/status", ts.STATUS_TYPE, store.serialize_cdr(msg, ts.STATUS_TYPE))  # bytes
         with pytest.raises(ValueError, match="not open"):
