@@ -1,12 +1,7 @@
 """Training data: mission bags -> decision rows -> encoded samples with the teacher's targets.
 
-Numpy only (no torch). An *episode* is one mission: a folder named ``ep_*`` (what ``collect``
-writes; rotated or recovered parts inside it are merged by ``bags.reader.read_mission``), a
-*run folder* (what ``uav-coverage run --out DIR`` writes: the recorder's ``bag/`` and, with
-``--policy llm --ros``, the teacher node's ``teacher_bags/``, two recordings of the same
-mission), or else each bag ``bags.reader.find_bags`` finds. A run folder counts once, and
-only one of its recordings is read: the recorder's ``bag/`` (every UAV's state and intent,
-the teacher's values included), or the teacher's bags when the recorder left none. Its rows (``iter_decisions``: snapshot, UAV,
+Numpy only (no torch). Episodes and which bag of each is read: ``learning.episodes``.
+An episode's rows (``iter_decisions``: snapshot, UAV,
 earlier claims, the teacher's ``ActionValues``, the chosen cell) are encoded with the one
 encoder (``features.encode``, as the policy node does) and their targets aligned to the
 encoder's candidate order (the rows of an episode are encoded in order, with one
@@ -45,6 +40,9 @@ from ..features.onnx_io import ACTION_FEATURES, AGENT_FEATURES, SPATIAL_CHANNELS
 from ..planners.base import ActionValues
 from ..planners.plan_tracker import PlanTracker
 from ..world.grid import Cell
+# re-exported: training, DAgger and the tests find episodes through this module
+from .episodes import (RUN_BAG, RUN_TEACHER_BAGS, episode_id, find_episodes,  # noqa: F401
+                       is_run_folder, mission_source)
 
 CACHE_VERSION = 1
 DEFAULT_CACHE = ".feature_cache"     # under the data folder (hidden: find_bags skips it)
@@ -209,52 +207,6 @@ def encode_rows(episode_id: str, rows: Iterable, meta: Optional[dict] = None) ->
     return EncodedEpisode(episode_id=episode_id, grid=g, agent_off=np.asarray(n_off, np.int64),
                           action_off=np.asarray(k_off, np.int64), sources=tuple(sources),
                           meta=meta, **arrays)
-
-
-# ------------------------------------------------------------------ bags on disk
-RUN_BAG = "bag"                      # the recorder's bag in a run folder (``run --out``)
-RUN_TEACHER_BAGS = "teacher_bags"    # the teacher node's bag(s) in a run folder
-
-
-def is_run_folder(path: Path) -> bool:
-    """A ``uav-coverage run --out`` folder: it holds the recorder's ``bag/`` or the teacher
-    node's ``teacher_bags/`` (or both) with a bag inside."""
-    from ..bags.reader import find_bags
-
-    return path.is_dir() and any((path / sub).is_dir() and find_bags(path / sub)
-                                 for sub in (RUN_BAG, RUN_TEACHER_BAGS))
-
-
-def mission_source(path: Path) -> Path:
-    """The recording of episode ``path`` that is read: for a run folder the recorder's
-    ``bag/`` if it holds a bag, else its ``teacher_bags/``; otherwise ``path`` itself."""
-    from ..bags.reader import find_bags
-
-    if not is_run_folder(path):
-        return path
-    rec = path / RUN_BAG
-    return rec if rec.is_dir() and find_bags(rec) else path / RUN_TEACHER_BAGS
-
-
-def find_episodes(root: str | Path) -> list[Path]:
-    """The episode folders (or bag paths) under ``root``, sorted; see the module docstring."""
-    from ..bags.reader import find_bags
-
-    root = Path(root)
-    found: dict[Path, None] = {}
-    for bag in find_bags(root):
-        where = bag if bag.is_dir() else bag.parent
-        inside = [p for p in [where, *where.parents] if p == root or root in p.parents]
-        ep = next((p for p in inside if p.name.startswith("ep_")), None)
-        if ep is None:
-            ep = next((p for p in inside if is_run_folder(p)), where)
-        found[ep] = None
-    return sorted(found)
-
-
-def episode_id(root: Path, path: Path) -> str:
-    rel = path.relative_to(root).as_posix() if path != root else ""
-    return rel or root.name or "episode"
 
 
 def fingerprint(path: Path) -> str:
