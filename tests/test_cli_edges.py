@@ -5,24 +5,15 @@ scenario with 100,000 bad cells, ``--out ""``."""
 from __future__ import annotations
 
 import os
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 import yaml
+from cli_helpers import run_cli as cli
 
-ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = {"name": "edges", "grid": {"width": 10, "height": 8}, "max_steps": 10,
             "uavs": [{"id": 0, "radius": 1, "start": [0, 0]}]}
 
 
-def cli(*args, env=None, cwd=None):
-    full = dict(os.environ, **(env or {}))
-    full["PYTHONPATH"] = str(ROOT / "src" / "uav_coverage_core") + os.pathsep + full.get(
-        "PYTHONPATH", "")
-    return subprocess.run([sys.executable, "-m", "uav_coverage_core.cli.main", *map(str, args)],
-                          capture_output=True, text=True, env=full, cwd=cwd, timeout=120)
 
 
 def one_line(proc, *words):

@@ -3,10 +3,6 @@ meet: UAV ids in the policy node's int range (the loader), and for ``--ros`` the
 nodes' ``wait_for_subscribers`` range and the host's memory (one process per UAV) carry."""
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 import yaml
@@ -14,8 +10,8 @@ import yaml
 from uav_coverage_core.cli import run_checks
 from uav_coverage_core.cli.errors import CliError
 from uav_coverage_core.scenario.loader import MAX_UAV_ID, ScenarioError, scenario_from_dict
+from cli_helpers import run_cli as cli
 
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def many(n: int, side: int = 60, first_id: int = 0) -> dict:
@@ -23,12 +19,6 @@ def many(n: int, side: int = 60, first_id: int = 0) -> dict:
             "uavs": [{"id": first_id + i, "radius": 1} for i in range(n)]}
 
 
-def cli(*args, env=None):
-    full = dict(os.environ, **(env or {}))
-    full["PYTHONPATH"] = str(ROOT / "src" / "uav_coverage_core") + os.pathsep + full.get(
-        "PYTHONPATH", "")
-    return subprocess.run([sys.executable, "-m", "uav_coverage_core.cli.main", *map(str, args)],
-                          capture_output=True, text=True, env=full, timeout=120)
 
 
 def test_the_loader_refuses_an_id_the_policy_node_cannot_take():

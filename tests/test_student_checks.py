@@ -8,9 +8,6 @@ a wrong one, (batch, 15), that used to load and crash at the first decision.
 """
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,8 +18,8 @@ from onnx import TensorProto, helper
 from uav_coverage_core.features import FEATURE_VERSION
 from uav_coverage_core.features.onnx_io import META_FEATURE_VERSION, ONNX_INPUTS
 from uav_coverage_core.planners.student import StudentModelError, StudentPlanner
+from cli_helpers import run_cli as cli
 
-ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = """\
 name: student-checks
 grid: {width: 10, height: 8}
@@ -107,12 +104,6 @@ def test_the_core_refuses_each_bad_model_at_load(models, name):
     assert name in msg and BAD[name] in msg and "\n" not in msg
 
 
-def cli(*args, env=None):
-    full = dict(os.environ, **(env or {}))
-    full["PYTHONPATH"] = str(ROOT / "src" / "uav_coverage_core") + os.pathsep + full.get(
-        "PYTHONPATH", "")
-    return subprocess.run([sys.executable, "-m", "uav_coverage_core.cli.main", *map(str, args)],
-                          capture_output=True, text=True, env=full, timeout=120)
 
 
 @pytest.mark.parametrize("ros", [False, True], ids=["headless", "ros"])
