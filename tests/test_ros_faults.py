@@ -78,7 +78,11 @@ def test_killed_policy_node_is_missing_then_rejoins(tmp_path, domain):
     assert missing_rounds and all(killed_at <= t <= back["step"] for t in missing_rounds)
     for t in missing_rounds:                    # each such round closed at its deadline
         assert DEADLINE_S * 1e3 <= by_step[t].status.round_time_ms <= DEADLINE_S * 1e3 + 600
-        assert 1 not in {r.uav_id for r in by_step[t - 1].intents}   # no intent: it stayed
+        # no intent: it stayed. The one exception is the round it was restarted in: the new
+        # node takes the latched state mid-round, waits its chain wait for intents sent before
+        # it was up, and its intent comes after the round closed (recorded, not executed)
+        late_restart = t - 1 >= restarted_at
+        assert late_restart or 1 not in {r.uav_id for r in by_step[t - 1].intents}
         assert by_step[t].snapshot.agent(1).cell == by_step[t - 1].snapshot.agent(1).cell
         assert {0, 2} <= {r.uav_id for r in by_step[t - 1].intents}  # the others flew on
     rounds = [m.status.round_time_ms for m in rec.steps[1:]]
