@@ -184,6 +184,21 @@ def test_chain_idles_when_its_uav_is_not_flying():
     assert c.on_state(states_msg(w)) is None and not c.waiting
 
 
+def test_chain_drops_a_state_older_than_one_it_has():
+    """A state repaired or replayed after a newer one is stale: no decision, the round kept;
+    after a mission's final state (no order) a new mission may start again at step 0."""
+    w = world3()
+    c = IntentChain(0, GreedyPlanner(), deadline_s=0.5)
+    old, new = states_msg(w), states_msg(w)
+    new.step = old.step + 1
+    assert c.on_state(new, now=0.0) is not None and c.step == new.step
+    assert c.on_state(old, now=0.1) is None and c.step == new.step
+    over = states_msg(w)
+    over.step, over.decision_order = new.step + 1, []
+    assert c.on_state(over, now=0.2) is None
+    assert c.on_state(old, now=0.3) is not None and c.step == old.step
+
+
 # -------------------------------------------------------------- the raw Intent reader
 def test_read_intent_matches_rclpy_serialization():
     ser = pytest.importorskip("rclpy.serialization")

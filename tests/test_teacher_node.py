@@ -271,10 +271,7 @@ def check_steps(rec, uavs: int, source: str, partial_ends: bool = False):
         by_step = {s.step: s for s in rec.steps}
         while deciding and not deciding[0].intents:
             after = by_step.get(deciding.pop(0).step + 1)   # its round's status
-            # (None too for a state replayed from the latched history: only the last status
-            # is latched)
-            assert (after is None or after.status is None
-                    or list(after.status.missing) == list(range(uavs)))
+            assert after is None or list(after.status.missing) == list(range(uavs))
         assert len(deciding) >= 3
     # ends: the first step, and the last two (the executor may take the next state before
     # the intents that came just before it, and the cut may fall between them)

@@ -3,8 +3,10 @@
 - ``STATE``: the latest ``/swarm/state`` is all a decider needs; depth 1 drops a stale one if
   a newer is already in. RELIABLE: a lost state costs a whole round. TRANSIENT_LOCAL: a node
   that starts or restarts mid-mission gets the current state at once (and with it all its
-  inputs: nothing depends on earlier messages). ``STATE_PUB``, the simulator's end, keeps
-  10 so that a slow reliable reader (the recorder) still gets every state.
+  inputs: nothing depends on earlier messages). The simulator's end keeps depth 1 too, so a
+  late joiner gets the current state only, never a replay of older rounds (the readers'
+  middleware acknowledges a state as it arrives, so the recorder, RELIABLE with its own
+  depth, still gets every one; the policy chain also drops a state older than one it has).
 - ``INTENTS``: every UAV publishes on one sequencing topic and a round bursts N intents (and
   retries): RELIABLE, depth 100.
 - ``REJECTIONS``: per-UAV, RELIABLE, depth 10.
@@ -19,8 +21,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 STATE = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                    durability=DurabilityPolicy.TRANSIENT_LOCAL)
-STATE_PUB = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+STATE_PUB = STATE
 INTENTS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 REJECTIONS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)

@@ -49,6 +49,7 @@ class IntentChain:
         self.deadline_s = deadline_s
         self.msg = None                    # the AgentStates of the step being decided
         self.step: Optional[int] = None    # its step (None: not flying)
+        self.newest: Optional[int] = None  # the newest step heard (older states are stale)
         self.order: tuple[int, ...] = ()   # its decision order
         self._snap: Optional[Snapshot] = None
         self.state_t = 0.0                 # monotonic [s] when the state arrived
@@ -62,6 +63,9 @@ class IntentChain:
         """A new AgentStates. Returns a Choice to publish when this UAV can decide at once."""
         order = [int(u) for u in msg.decision_order]
         step = int(msg.step)
+        if self.newest is not None and step < self.newest and order:
+            return None     # an older state replayed or repaired after a newer one: stale
+        self.newest = step if order else None    # a mission over: the next may start at 0
         self._prune(step)
         if self.uav_id not in order:
             self.msg, self.step, self._snap = None, None, None   # not flying, or mission over
