@@ -1,9 +1,10 @@
 """Decision latency of the student: ONNX Runtime (1 thread) vs the same network in torch eager
-(1 thread), in one run, on a real encoded decision at G = 35, N = 8, K = 49.
+(1 thread), in one run, on a real encoded decision at G = 35, N = 8, K = 49, and the whole
+decision (plan update, encoding, network) at G = 35, N = 8 and G = 60, N = 12 ("large").
 
 A thin wrapper of ``uav_coverage_core.bench.latency`` (also ``uav-coverage bench --suite
 latency --json``). Prints one JSON object: onnx_ms, torch_ms, speedup, encode_ms,
-decision_ms, model, model_bytes, params, grid, agents, actions, runs, targets, versions.
+plan_update_ms, plan_ms, decision_ms, replanned, large, model, model_bytes, params, grid, agents, actions, runs, targets, versions.
 
   python benchmarks/bench_latency.py [--onnx models/student.onnx] [--d 64] [--runs 300]
 

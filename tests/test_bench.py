@@ -265,5 +265,13 @@ def test_latency_json_prints_one_object():
     data = json.loads(proc.stdout)        # stdout is exactly one JSON object
     assert data["onnx_ms"] > 0 and data["torch_ms"] > 0
     assert (data["grid"], data["agents"], data["actions"]) == (35, 8, 49)
+    # the whole decision (plan update included) beside the network alone, at G=35 and G=60
+    big = data["large"]
+    assert (big["grid"], big["agents"], big["actions"]) == (60, 12, 49)
+    for case in (data, big):
+        assert not case["replanned"]         # a kept plan: decision_ms holds no fresh plan
+        assert case["decision_ms"] > case["onnx_ms"] * 0.5 and case["plan_update_ms"] > 0
+        assert case["plan_ms"] > case["plan_update_ms"]
+    assert {"decision_ms_max", "large_decision_ms_max"} <= set(data["targets"])
     shipped = CORE.parents[1] / "models" / "student.onnx"
     assert data["model"] == (str(shipped) if shipped.exists() else "untrained")

@@ -115,9 +115,17 @@ def perf_report(data: dict) -> str:
         ["same network, torch eager 1 thread (median)", f"{lat['torch_ms']:.3f} ms",
          ">= 2x ONNX", ok[lat["torch_ms"] >= 2 * lat["onnx_ms"]],
          f"{fmt(lat['speedup'], 2)}x the ONNX time"],
-        ["student decision incl. encoding (median)", f"{lat['decision_ms']:.3f} ms", "-", "-",
-         f"encoding {lat['encode_ms']:.3f} ms"],
+        ["student decision: plan update, encoding, network (median)",
+         f"{lat['decision_ms']:.3f} ms", "<= 1.5 ms", ok[lat["decision_ms"] <= 1.5],
+         f"encoding {lat['encode_ms']:.3f} ms, plan update "
+         f"{lat.get('plan_update_ms', float('nan')):.3f} ms"],
     ]
+    big = lat.get("large")
+    if big:
+        rows.append([f"student decision at G={big['grid']}, N={big['agents']} (median)",
+                     f"{big['decision_ms']:.3f} ms", "<= 6 ms", ok[big["decision_ms"] <= 6.0],
+                     f"network {big['onnx_ms']:.3f} ms, encoding {big['encode_ms']:.3f} ms, "
+                     f"a fresh lane plan {big['plan_ms']:.1f} ms"])
     for n, r in data["ros_round"].items():
         name = f"ROS round, {n} greedy policy node(s) (median)"
         if "not_run" in r:

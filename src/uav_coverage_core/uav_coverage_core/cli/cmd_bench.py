@@ -19,8 +19,9 @@ Run one benchmark suite.
 
   latency  the student's median decision time, ONNX Runtime against torch eager (one thread
            each, G=35, N=8, K=49) on models/student.onnx, or on an untrained export of the
-           default config when none is shipped ("model": "untrained"). --json prints one
-           JSON object with onnx_ms and torch_ms.
+           default config when none is shipped ("model": "untrained"), and the whole
+           decision (plan update, encoding, network) at G=35, N=8 and G=60, N=12. --json
+           prints one JSON object with onnx_ms, torch_ms, decision_ms and "large".
   perf     world steps per second, the student's decision time (ONNX vs torch) and the ROS
            round time for 1, 2, 4 and 8 policy nodes (when the workspace is built); a table
            in --out/REPORT.md, also printed.
@@ -187,8 +188,15 @@ def _latency(args, model) -> int:
         print(f"student decision at G={data['grid']}, N={data['agents']}, K={data['actions']} "
               f"({data['model']}): ONNX Runtime {data['onnx_ms']:.3f} ms, torch eager "
               f"{data['torch_ms']:.3f} ms ({data['speedup']:.2f}x); encoding "
-              f"{data['encode_ms']:.3f} ms; whole decision {data['decision_ms']:.3f} ms; "
+              f"{data['encode_ms']:.3f} ms; plan update {data['plan_update_ms']:.3f} ms; "
+              f"whole decision {data['decision_ms']:.3f} ms; "
               f"model {data['model_bytes'] / 1e6:.2f} MB")
+        big = data.get("large")
+        if big:
+            print(f"at G={big['grid']}, N={big['agents']}, K={big['actions']}: ONNX Runtime "
+                  f"{big['onnx_ms']:.3f} ms; encoding {big['encode_ms']:.3f} ms; plan update "
+                  f"{big['plan_update_ms']:.3f} ms; whole decision {big['decision_ms']:.3f} "
+                  f"ms; a fresh lane plan {big['plan_ms']:.1f} ms")
         if data.get("note"):
             print("note: " + data["note"])
     return 0
