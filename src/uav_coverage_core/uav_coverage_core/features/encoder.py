@@ -142,14 +142,16 @@ def grid_size(width: int, height: int) -> int:
 
 def frontier_mask(covered: np.ndarray, free: np.ndarray) -> np.ndarray:
     """Covered cells with at least one 8-neighbour (inside the grid) that is free and not yet
-    covered: the boundary of the covered region towards what is left to cover (eq. 11)."""
-    todo = np.pad(free & ~covered, 1, constant_values=False)
+    covered: the boundary of the covered region towards what is left to cover (eq. 11).
+    A separable 3 x 3 dilation of the cells to cover; it includes the cell itself, which
+    changes nothing (a cell to cover is not covered)."""
     h, w = covered.shape
-    near = np.zeros_like(covered)
-    for dy in (-1, 0, 1):
-        for dx in (-1, 0, 1):
-            if dx or dy:
-                near |= todo[1 + dy:1 + dy + h, 1 + dx:1 + dx + w]
+    todo = np.zeros((h + 2, w + 2), dtype=bool)
+    np.logical_and(free, ~covered, out=todo[1:-1, 1:-1])
+    rows = todo[:, :-2] | todo[:, 1:-1]
+    rows |= todo[:, 2:]
+    near = rows[:-2] | rows[1:-1]
+    near |= rows[2:]
     return covered & near
 
 
@@ -172,18 +174,48 @@ def _box_sums(sat: np.ndarray, cells: np.ndarray, radius) -> np.ndarray:
     return sat[:, y1, x1] - sat[:, y0, x1] - sat[:, y1, x0] + sat[:, y0, x0]
 
 
+def _window(cells: np.ndarray, radius: int, w: int, h: int) -> tuple[int, int, int, int]:
+    """``(x0, x1, y0, y1)``: the bounding box, clipped to the ``w x h`` grid, of every cell
+    within Chebyshev ``radius`` of one of ``cells`` (K, 2), K >= 1. Box counts of those cells
+    read on this window alone equal those read on the whole grid."""
+    return (max(int(cells[:, 0].min()) - radius, 0), min(int(cells[:, 0].max()) + radius + 1, w),
+            max(int(cells[:, 1].min()) - radius, 0), min(int(cells[:, 1].max()) + radius + 1, h))
+
+
+def _window_box_sums(maps: list[np.ndarray], cells: np.ndarray, radius: int) -> np.ndarray:
+    """``_box_sums`` of the ``(h, w)`` bool ``maps`` at ``cells`` (K >= 1), each summed-area
+    table made of the window of those boxes only (``_window``): (M, K)."""
+    h, w = maps[0].shape
+    x0, x1, y0, y1 = _window(cells, radius, w, h)
+    sat = _tables(np.stack([m[y0:y1, x0:x1] for m in maps]))
+    return _box_sums(sat, cells - np.array([x0, y0]), radius)
+
+
+NEAREST_FIRST = 8   # radii tried at once first by ``_nearest_distance`` (the block doubles)
+
+
 def _nearest_distance(sat: np.ndarray, cells: np.ndarray, limit: int) -> np.ndarray:
     """Chebyshev distance [cells] from each of ``cells`` to the nearest True cell of the one
-    map whose table is ``sat`` (1, h+1, w+1); the map must hold a True cell within ``limit``.
-    A per-cell binary search on the box counts."""
-    lo = np.zeros(len(cells), dtype=np.int64)
-    hi = np.full(len(cells), int(limit), dtype=np.int64)
-    while np.any(lo < hi):
-        mid = (lo + hi) // 2
-        hit = _box_sums(sat, cells, mid)[0] > 0
-        hi = np.where(hit, mid, hi)
-        lo = np.where(hit, lo, mid + 1)
-    return lo
+    map whose table is ``sat`` (1, h+1, w+1): the smallest radius up to ``limit`` whose box
+    holds a True cell (``limit`` when none does). Box counts of every cell at a block of radii
+    at once, the block doubling for the cells not yet hit."""
+    h, w = sat.shape[1] - 1, sat.shape[2] - 1
+    table = sat[0]
+    limit = int(limit)
+    out = np.full(len(cells), limit, dtype=np.int64)
+    left = np.arange(len(cells))
+    start, size = 0, NEAREST_FIRST
+    while len(left) and start <= limit:
+        radii = np.arange(start, min(start + size, limit + 1))
+        cx, cy = cells[left, :1], cells[left, 1:]
+        x0, x1 = np.maximum(cx - radii, 0), np.minimum(cx + radii + 1, w)
+        y0, y1 = np.maximum(cy - radii, 0), np.minimum(cy + radii + 1, h)
+        hit = (table[y1, x1] - table[y0, x1] - table[y1, x0] + table[y0, x0]) > 0
+        found = hit.any(axis=1)
+        out[left[found]] = radii[hit[found].argmax(axis=1)]
+        left = left[~found]
+        start, size = start + size, 2 * size
+    return out
 
 
 def _cheb_to_nearest(cells: np.ndarray, targets: np.ndarray) -> np.ndarray:
@@ -198,25 +230,32 @@ def perimeter_delta(mask: np.ndarray, cells: np.ndarray, radius: int) -> np.ndar
     changes [cell edges] if the box of Chebyshev ``radius`` around the candidate is removed
     from it. The boundary counts the 4-neighbour edges between a True cell and a False one or
     the grid's edge. Removing the box drops the boundary edges of its True cells and adds the
-    edges between its True cells and the True cells just outside it."""
+    edges between its True cells and the True cells just outside it. Computed on the window
+    of the boxes (``_window``) and a margin of one cell (False outside the grid)."""
+    cells = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+    if not len(cells):
+        return np.zeros(0, dtype=np.int64)
     h, w = mask.shape
-    m = mask.astype(np.int32)
-    pad = np.pad(m, 1)
-    inner = pad[:-2, 1:-1] + pad[2:, 1:-1] + pad[1:-1, :-2] + pad[1:-1, 2:]
-    own = _tables(((4 - inner) * m)[None].astype(np.int64))            # boundary edges per cell
-    removed = _box_sums(own, cells, radius)[0]
-    hpair = np.zeros((h, w + 1), dtype=np.int32)                        # (x-1, x) both True
-    hpair[:, 1:w] = m[:, 1:] & m[:, :-1]
-    vpair = np.zeros((h + 1, w), dtype=np.int32)                        # (y-1, y) both True
-    vpair[1:h, :] = m[1:, :] & m[:-1, :]
-    col = np.zeros((h + 1, w + 1), dtype=np.int32)
-    np.cumsum(hpair, axis=0, out=col[1:, :])                            # cumulative over y
-    row = np.zeros((h + 1, w + 1), dtype=np.int32)
-    np.cumsum(vpair, axis=1, out=row[:, 1:])                            # cumulative over x
-    x0 = np.maximum(cells[:, 0] - radius, 0)
-    x1 = np.minimum(cells[:, 0] + radius + 1, w)
-    y0 = np.maximum(cells[:, 1] - radius, 0)
-    y1 = np.minimum(cells[:, 1] + radius + 1, h)
+    wx0, wx1, wy0, wy1 = _window(cells, radius, w, h)
+    ch, cw = wy1 - wy0, wx1 - wx0
+    sub = np.zeros((ch + 2, cw + 2), dtype=np.int32)        # the window and its margin
+    ya, yb, xa, xb = max(wy0 - 1, 0), min(wy1 + 1, h), max(wx0 - 1, 0), min(wx1 + 1, w)
+    sub[ya - wy0 + 1:yb - wy0 + 1, xa - wx0 + 1:xb - wx0 + 1] = mask[ya:yb, xa:xb]
+    m = sub[1:-1, 1:-1]
+    inner = sub[:-2, 1:-1] + sub[2:, 1:-1] + sub[1:-1, :-2] + sub[1:-1, 2:]
+    own = _tables(((4 - inner) * m)[None])                  # boundary edges per cell
+    local = cells - np.array([wx0, wy0])
+    removed = _box_sums(own, local, radius)[0]
+    hpair = sub[1:-1, :-1] & sub[1:-1, 1:]                  # [:, x]: (x-1, x) both True
+    vpair = sub[:-1, 1:-1] & sub[1:, 1:-1]                  # [y, :]: (y-1, y) both True
+    col = np.zeros((ch + 1, cw + 1), dtype=np.int32)
+    np.cumsum(hpair, axis=0, out=col[1:, :])                # cumulative over y
+    row = np.zeros((ch + 1, cw + 1), dtype=np.int32)
+    np.cumsum(vpair, axis=1, out=row[:, 1:])                # cumulative over x
+    x0 = np.maximum(local[:, 0] - radius, 0)
+    x1 = np.minimum(local[:, 0] + radius + 1, cw)
+    y0 = np.maximum(local[:, 1] - radius, 0)
+    y1 = np.minimum(local[:, 1] + radius + 1, ch)
     added = (col[y1, x0] - col[y0, x0] + col[y1, x1] - col[y0, x1]
              + row[y0, x1] - row[y0, x0] + row[y1, x1] - row[y1, x0])
     return (added - removed).astype(np.int64)
@@ -297,14 +336,14 @@ def encode(snap: Snapshot, uav_id: int, claimed: Mapping[int, Cell],
         if j in snap.by_id:
             claimed_fp[footprint_slices(cell, snap.by_id[j].radius, w, h)] = True
     new = todo & ~claimed_fp
-    sat = _tables(np.stack([todo, new, free, free & covered]))
-    n_todo, n_unclaimed, n_free, n_cov = _box_sums(sat, c, r)
+    n_todo, n_unclaimed, n_free, n_cov = _window_box_sums([todo, new, free, free & covered],
+                                                          c, r)
     act[:, 9] = n_todo / area
     act[:, 10] = n_unclaimed / area
     act[:, 11] = np.where(n_free > 0, n_cov / np.maximum(n_free, 1), 0.0)
-    act[:, 12] = _box_sums(_tables(snap.obstacles[None]), c, 1)[0] > 0
+    act[:, 12] = _window_box_sums([snap.obstacles], c, 1)[0] > 0
     if todo.any():
-        act[:, 13] = _nearest_distance(sat[:1], c, max(w, h)) / g
+        act[:, 13] = _nearest_distance(_tables(todo[None]), c, max(w, h)) / g
     act[:, 14] = perimeter_delta(new, c, r) / (4.0 * (2 * r + 1))
 
     # ------------------------------------------------------------------- global

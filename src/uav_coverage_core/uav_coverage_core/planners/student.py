@@ -19,7 +19,6 @@ from typing import Mapping, Optional
 import numpy as np
 import onnxruntime as ort
 
-from ..features.batch import collate
 from ..features.encoder import FEATURE_VERSION, encode
 from ..features.onnx_io import (DYNAMIC_AXIS_MIN, INPUT_NAMES, META_FEATURE_VERSION,
                                 ONNX_INPUTS, ONNX_OUTPUTS, OUTPUT_NAMES, Q_SCALE, IOSpec)
@@ -206,8 +205,9 @@ class StudentPlanner(Planner):
         """The network's inputs (batch of 1, by ONNX name) and the candidate cells. ``plan``
         (advanced by this call) gives the ``plan_steps`` feature; None leaves it 0."""
         steps = plan.costs(snap, uav_id) if plan is not None else None
-        batch = collate([encode(snap, uav_id, claimed, steps)])
-        return batch.inputs(), batch.cells[0]
+        f = encode(snap, uav_id, claimed, steps)
+        # the batch of one ``collate([f])`` makes (no padding to do), as views without copies
+        return {name: getattr(f, name)[None] for name in INPUT_NAMES}, f.cells
 
     def q_values(self, inputs: Mapping[str, np.ndarray]) -> np.ndarray:
         """The network's raw ``q`` (B, K) on inputs keyed by ONNX name (scaled Q)."""
