@@ -56,8 +56,9 @@ def _lane_waypoints(a: int, b: int, c0: int, c1: int, r: int, forward: bool, fir
     return out
 
 
-def _route(uncovered: np.ndarray, rect: Rect, p: Cell, r: int, horizontal: bool,
-           reverse: bool, start_low_u: bool) -> list[Cell]:
+def _lanes(uncovered: np.ndarray, rect: Rect, r: int, horizontal: bool):
+    """The lanes ``(a, b, c0, c1)`` of ``rect`` along rows (``horizontal``) or columns, and
+    the grid's extent ``(ulim, vlim)`` along and across them; None when nothing is left."""
     h, w = uncovered.shape
     sub = uncovered[rect.y0:rect.y1, rect.x0:rect.x1]
     if horizontal:
@@ -66,7 +67,7 @@ def _route(uncovered: np.ndarray, rect: Rect, p: Cell, r: int, horizontal: bool,
         sub, u_off, v_off, ulim, vlim = sub.T, rect.y0, rect.x0, h, w
     rows = np.flatnonzero(sub.any(axis=1))
     if len(rows) == 0:
-        return []
+        return None
     va, vb = int(rows[0]), int(rows[-1]) + 1
     n = math.ceil((vb - va) / (3 * r + 1))
     bounds = [va + round(i * (vb - va) / n) for i in range(n + 1)]
@@ -76,8 +77,20 @@ def _route(uncovered: np.ndarray, rect: Rect, p: Cell, r: int, horizontal: bool,
         if len(cols):
             lanes.append((bounds[i] + v_off, bounds[i + 1] + v_off,
                           int(cols[0]) + u_off, int(cols[-1]) + u_off))
+    return lanes, ulim, vlim
+
+
+def _route(uncovered: np.ndarray, rect: Rect, p: Cell, r: int, horizontal: bool,
+           reverse: bool, start_low_u: bool, lanes=False) -> list[Cell]:
+    """The raw lane route of one orientation, lane order and start side; ``lanes``: what
+    ``_lanes`` gives for this orientation, if known (False: work it out)."""
+    if lanes is False:
+        lanes = _lanes(uncovered, rect, r, horizontal)
+    if lanes is None:
+        return []
+    lanes, ulim, vlim = lanes
     if reverse:
-        lanes.reverse()
+        lanes = lanes[::-1]
     wps: list[tuple[int, int]] = []
     forward = start_low_u
     for a, b, c0, c1 in lanes:
@@ -106,19 +119,27 @@ def prune(uncovered: np.ndarray, p: Cell, r: int, route: list[Cell]) -> list[Cel
     pts = [tuple(p)] + list(route)
     for x, y in pts:
         cnt[max(0, y - r):y + r + 1, max(0, x - r):x + r + 1] += 1
+    # a waypoint whose footprint holds an uncovered cell no other footprint covers keeps it
+    # for good (the counts only fall): once seen, later passes skip it
+    pinned = [False] * len(pts)
     changed = True
     while changed:
         changed = False
         k = 1
         while k < len(pts):
+            if pinned[k]:
+                k += 1
+                continue
             x, y = pts[k]
             sl = (slice(max(0, y - r), y + r + 1), slice(max(0, x - r), x + r + 1))
             prev = pts[k - 1]
-            if not (uncovered[sl] & (cnt[sl] <= 1)).any() and (
-                    k == len(pts) - 1 or max(abs(pts[k + 1][0] - prev[0]),
-                                             abs(pts[k + 1][1] - prev[1])) <= r):
+            if (uncovered[sl] & (cnt[sl] <= 1)).any():
+                pinned[k] = True
+            elif k == len(pts) - 1 or max(abs(pts[k + 1][0] - prev[0]),
+                                          abs(pts[k + 1][1] - prev[1])) <= r:
                 cnt[sl] -= 1
                 del pts[k]
+                del pinned[k]
                 changed = True
                 continue
             k += 1
@@ -133,7 +154,9 @@ def _best_route(uncovered: np.ndarray, rect: Rect, p: Cell, r: int, prune_limit:
     orientations = (True, False)
     if leaf_time(uncovered, rect, p, r) > prune_limit:
         orientations = (rect.x1 - rect.x0 >= rect.y1 - rect.y0,)
-    raw = sorted((_route(uncovered, rect, p, r, horizontal, reverse, start_low_u)
+    lanes = {horizontal: _lanes(uncovered, rect, r, horizontal) for horizontal in orientations}
+    raw = sorted((_route(uncovered, rect, p, r, horizontal, reverse, start_low_u,
+                         lanes[horizontal])
                   for horizontal in orientations for reverse in (False, True)
                   for start_low_u in (True, False)), key=len)[:keep]
     best: list[Cell] | None = None

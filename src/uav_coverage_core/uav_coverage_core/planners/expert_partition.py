@@ -14,6 +14,7 @@ efficiency, plus the mean approach. The best few splits are searched deeper, wit
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,7 +66,26 @@ def leaf_time(uncovered: np.ndarray, rect: Rect, p: Cell, r: int) -> float:
     """Estimated steps for one UAV at ``p`` to sweep the uncovered cells of ``rect`` with
     lanes (the better orientation), approach included; 0 when none is left there."""
     box = _bbox(uncovered, rect)
-    return 0.0 if box is None else float(leaf_time_vec(box, p, r))
+    return 0.0 if box is None else _leaf_time_one(box, p, r)
+
+
+def _leaf_time_one(rect, p, r) -> float:
+    """``leaf_time_vec`` of one rectangle ``(x0, x1, y0, y1)`` and one UAV, in Python scalars
+    (the same float64 operations, without numpy's per-call cost)."""
+    x0, x1, y0, y1 = rect
+    px, py = p
+    ax = min(abs(px - (x0 + r)), abs(px - (x1 - 1 - r)))
+    ay = min(abs(py - (y0 + r)), abs(py - (y1 - 1 - r)))
+    approach = math.ceil(max(ax, ay) / r) - 1.0
+    best = None
+    for length, h in ((x1 - x0, y1 - y0), (y1 - y0, x1 - x0)):
+        lanes = float(math.ceil(h / (3 * r + 1)))
+        width = h / lanes
+        sweep = max(0, math.ceil((length - 2 * r - 1) / r)) + (2 if width > 2 * r + 1 else 1)
+        turn = max(0, math.ceil(width / r) - 1)
+        t = lanes * (sweep + turn) - turn
+        best = t if best is None else min(best, t)
+    return float(best + approach)
 
 
 def leaf_time_vec(rects, p, r) -> np.ndarray:
@@ -151,8 +171,20 @@ class Partitioner:
             dy = np.maximum(np.maximum(y0 - py, py - (y1 - 1)), 0)
             return np.ceil(np.maximum(dx, dy) / rr)
 
-        leaf_a = np.where(work_a > 0, leaf_time_vec(ra, (px, py), rr), 0.0)  # (n, S)
-        leaf_b = np.where(work_b > 0, leaf_time_vec(rb, (px, py), rr), 0.0)
+        # (n, S) lane-model times, both sides in one call; beyond singles_upto only those of
+        # a lone first UAV on side A and a lone last one on side B are read
+        ns = len(s)
+        if n <= max(self.singles_upto, 2):
+            both = leaf_time_vec(tuple(np.concatenate(v) for v in zip(ra, rb)), (px, py), rr)
+            leaf_a = np.where(work_a > 0, both[:, :ns], 0.0)
+            leaf_b = np.where(work_b > 0, both[:, ns:], 0.0)
+        else:
+            pick = np.repeat([0, n - 1], ns)
+            both = leaf_time_vec(tuple(np.concatenate(v) for v in zip(ra, rb)),
+                                 (px[pick, 0], py[pick, 0]), rr[pick, 0])
+            leaf_a, leaf_b = np.zeros((n, ns)), np.zeros((n, ns))
+            leaf_a[0] = np.where(work_a > 0, both[:ns], 0.0)
+            leaf_b[n - 1] = np.where(work_b > 0, both[ns:], 0.0)
         app_a, app_b = approach(ra), approach(rb)
         cum_a = np.cumsum(app_a, axis=0)                    # row c-1: sum over order[:c]
         cum_b = np.cumsum(app_b[::-1], axis=0)[::-1]        # row c: sum over order[c:]

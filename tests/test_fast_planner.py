@@ -1,0 +1,56 @@
+"""The lane planner's fast paths (issue 14) leave its plans exactly as they were.
+
+``make_plan`` on fixed seeded problems (the paper's sizes up to 12 UAVs on 60 x 60, with
+obstacles, covered patches and one-UAV plans) must give the very plans, bit for bit, that
+it gave before it was made faster: their CRC-32s were recorded with the planner of commit
+d4c3889. A change of what the planner plans must record them again, on purpose. The scalar
+lane-model time equals the vectorised one on random rectangles.
+"""
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+
+from uav_coverage_core.planners.expert_lanes import make_plan
+from uav_coverage_core.planners.expert_partition import _leaf_time_one, leaf_time_vec
+
+# make_plan of _cases(), as _digest gives, at d4c3889 (before the speed-ups)
+RECORDED = [2067733419, 172709541, 3759525266, 4281494109, 860958074, 3466944358, 210549727]
+
+
+def _cases():
+    rng = np.random.default_rng(14)
+    for w, h, n in ((12, 9, 2), (30, 35, 6), (24, 20, 4), (60, 60, 10), (50, 44, 12),
+                    (40, 18, 3), (60, 60, 1)):
+        free = rng.random((h, w)) > 0.08
+        covered = np.zeros((h, w), bool)
+        for _ in range(int(rng.integers(0, 6))):
+            x, y = int(rng.integers(w)), int(rng.integers(h))
+            covered[max(y - 6, 0):y + 6, max(x - 9, 0):x + 9] = True
+        pos = [(int(rng.integers(w)), int(rng.integers(h))) for _ in range(n)]
+        radii = [int(rng.integers(1, 4)) for _ in range(n)]
+        yield free & ~covered, pos, radii, int(rng.integers(0, 20))
+
+
+def _digest(plan) -> int:
+    text = repr(([(r.x0, r.x1, r.y0, r.y1) if r else None for r in plan.regions],
+                 [[tuple(map(int, c)) for c in rt] for rt in plan.routes], plan.estimate))
+    return zlib.crc32(text.encode())
+
+
+def test_plans_are_the_ones_recorded_before_the_speed_ups():
+    got = [_digest(make_plan(u, p, r, allowed=a)) for u, p, r, a in _cases()]
+    assert got == RECORDED
+
+
+def test_scalar_lane_time_equals_the_vectorised_one():
+    rng = np.random.default_rng(7)
+    for _ in range(500):
+        x0, y0 = (int(v) for v in rng.integers(0, 50, 2))
+        x1, y1 = x0 + int(rng.integers(1, 40)), y0 + int(rng.integers(1, 40))
+        p = (int(rng.integers(0, 90)), int(rng.integers(0, 90)))
+        r = int(rng.integers(1, 4))
+        want = float(leaf_time_vec((x0, x1, y0, y1), p, r))
+        got = _leaf_time_one((x0, x1, y0, y1), p, r)
+        assert type(got) is float and got == want
