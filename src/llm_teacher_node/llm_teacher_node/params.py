@@ -36,6 +36,9 @@ PARAMS = (
     Param("intent_deadline_s", 0.5, "s", "longest wait for the intents of UAVs ahead in the "
           "order that this node does not teach, from the state's arrival", 0.001, 600.0),
     Param("seed", 0, "-", "seed handed to the teacher at a mission's start", 0, 2**31 - 1),
+    Param("min_separation", -1.0, "cells", "closest two UAVs may pass in the air, the "
+          "simulator's rule the planner avoids (world.separation); -1: the default (1)",
+          -1.0, 3.0),
     Param("bag_dir", "", "path", "record the mission into a new bag under this folder (cut "
           "bags left there by a kill are recovered first); empty: no recording"),
     Param("chunk_kib", 32, "KiB", "MCAP chunk size: about the most a SIGKILL can lose",

@@ -101,8 +101,9 @@ class TeacherNode(Node):
         if uid not in self.chains:
             self.planners[uid] = CorrectingPlanner(self.teacher)
             # strict: the prompt lists every move already chosen, so it waits for all ahead
+            sep = self.p["min_separation"]
             self.chains[uid] = IntentChain(uid, self.planners[uid], self.p["intent_deadline_s"],
-                                           waves=False)
+                                           waves=False, min_separation=sep if sep >= 0 else None)
             self.reject_subs[uid] = self.create_subscription(
                 Rejection, rejection_topic(uid),
                 lambda msg, u=uid: self._on_rejection(u, msg), REJECT_QOS)

@@ -8,6 +8,9 @@ then step the world and publish t+1. With ``wait_for_arrival`` (MAVLink bridges 
 moves) the round also waits until every alive UAV's vehicle has reached its cell of step t
 (``/uavN/arrived_step`` >= t, see ``arrival``) or ``arrival_timeout_s`` after state t went out
 (a warning names the UAVs that did not arrive), so the swarm advances at the vehicles' speed.
+With ``follow_vehicles`` too, the world follows the vehicles (``flight``, ``world.flown``):
+coverage only from cells a vehicle reached, a lagging UAV kept at the last cell it reached, a
+drifting one followed; ``flight_file`` gets the flight's figures.
 Failures and joins asked through ``/swarm/fail_uav`` and ``/swarm/add_uav`` take effect at
 the next step boundary. When the mission is done the final state (empty decision order) and
 status (done) go out and the node keeps serving until it is shut down, or for ``linger_s``
@@ -28,8 +31,6 @@ The state goes out packed (``pack_state``: bit grids, paths as moves) and latche
 from __future__ import annotations
 
 import dataclasses
-import json
-import os
 import sys
 import threading
 import time
@@ -54,6 +55,7 @@ from uav_coverage_ros.run import cleanup, error_logger
 
 from . import messages
 from .arrival import Arrivals, subscribe_flags
+from .flight import FlightWiring, write_json
 from .lockstep import Round, apply_fail, apply_join, stale_conflict
 from .sim_params import PARAMS, load_world
 from .sim_services import RequestQueue, SimServices
@@ -84,6 +86,9 @@ class SimNode(Node):
         self.arrivals = Arrivals()
         self.arrival_subs: dict[int, tuple] = {}
         self.arrival_timer = None      # set while a closed round waits for the vehicles
+        self.wait_t0 = 0.0             # monotonic [s] when that wait began
+        self.flight = (FlightWiring(self, self.world, self.p["cell_size_m"], self.p["flight_file"])
+                       if self.p["follow_vehicles"] else None)
         for uid in sorted(set(self.world.uavs) | joins):   # up front, so recorders find them
             self._rejection_pub(uid)
             self._watch_arrival(uid)
@@ -126,6 +131,8 @@ class SimNode(Node):
         if self.p["wait_for_arrival"] and uid not in self.arrival_subs:
             self.arrival_subs[uid] = subscribe_flags(self, uid, uav_namespace(uid), self.arrivals,
                                                      self._on_arrival, LATCHED, NO_SUB_EVENTS)
+        if self.flight is not None:
+            self.flight.watch(uid, uav_namespace(uid), LATCHED, NO_SUB_EVENTS)
 
     def _on_start_check(self) -> None:
         n_alive = len(self.world.alive_ids())
@@ -147,6 +154,8 @@ class SimNode(Node):
                 f"{n_pub}/{need_pub} intent publishers after {self.p['start_timeout_s']:g} s")
         self.start_timer.cancel()
         self.destroy_timer(self.start_timer)
+        if self.flight is not None:
+            self.flight.follower.started(time.monotonic())
         self._begin_round()
 
     # ------------------------------------------------------------ the rounds
@@ -227,6 +236,7 @@ class SimNode(Node):
             self._end_round()
             return
         left = self.p["arrival_timeout_s"] - (time.perf_counter() - self.last_state_t)
+        self.wait_t0 = time.monotonic()
         self.arrival_timer = self.create_timer(max(left, 1e-4), self._on_arrival_timeout)
 
     def _on_arrival(self) -> None:
@@ -250,15 +260,21 @@ class SimNode(Node):
             self.get_logger().warning(f"UAV {uid}: its vehicle missed {n} arrival timeouts in "
                                       "a row; failing it")
             self.requests.submit("fail", SimpleNamespace(uav_id=uid))
-        self._end_round()
+        self._end_round(timed_out=True)
 
-    def _end_round(self) -> None:
+    def _end_round(self, timed_out: bool = False) -> None:
         """The round is closed (and the vehicles are there): step the world, publish t+1."""
         if self.arrival_timer is not None:
             self.destroy_timer(self.arrival_timer)
             self.arrival_timer = None
+            if self.flight is not None:
+                self.flight.follower.waited(time.monotonic() - self.wait_t0, timed_out)
         r = self.round
-        self.world.apply(r.moves())
+        if self.flight is not None:     # credit and correct step t from the vehicles first
+            self.flight.close_step(self.arrivals)
+            self.flight.follower.apply(self.world, r.moves())
+        else:
+            self.world.apply(r.moves())
         self.prev_missing, self.prev_rejected = set(r.missing), set(r.rejected)
         self.round = None
         self.prev_disagreements = disagreements(r.fingerprints.values())
@@ -271,6 +287,8 @@ class SimNode(Node):
             self._serve_requests()
         else:
             self.requests.close(f"the mission is over at step {self.world.step}")
+        if self.flight is not None:     # a join's start is not credited before its vehicle
+            self.flight.follower.after_step(self.world)
         wait = self.p["step_period_s"] - (time.perf_counter() - self.last_state_t)
         if self.p["step_period_s"] > 0 and wait > 0:
             self._one_shot(wait, self._begin_round)
@@ -305,6 +323,8 @@ class SimNode(Node):
         self.get_logger().info(
             f"mission done at step {w.step}: coverage {w.coverage_history[-1]:.4f}, "
             + (f"tau reached at step {t}" if t is not None else "tau not reached"))
+        if self.flight is not None:
+            self.flight.write(force=True)
         if self.p["linger_s"] >= 0:
             self._one_shot(self.p["linger_s"], self._stop)
 
@@ -330,11 +350,9 @@ class SimNode(Node):
                 "reached": s.reached, "done": s.done, "steps_to_threshold": s.steps_to_threshold,
                 "alive": list(s.alive), "missing": list(s.missing), "rejected": list(s.rejected),
                 "round_time_ms": s.round_time_ms, "plan_disagreements": s.plan_disagreements,
-                "lagging": self.arrivals.lagging()}
-        tmp = f"{path}.tmp"
-        with open(tmp, "w") as f:
-            json.dump(data, f)
-        os.replace(tmp, path)
+                "lagging": self.arrivals.lagging(),
+                "drifted": self.flight.drifted if self.flight is not None else []}
+        write_json(path, data)
 
 
 def _spin_quietly(executor) -> None:

@@ -47,6 +47,12 @@ PARAMS = (
           "moves are flown at the same time (world.separation); -1: the scenario's", -1.0, 3.0),
     Param("arrival_max_timeouts", 3, "-", "with wait_for_arrival: a UAV whose vehicle missed "
           "this many arrival timeouts in a row is failed (as /swarm/fail_uav); 0: never", 0, 1000),
+    Param("follow_vehicles", False, "-", "with wait_for_arrival: the world follows the "
+          "vehicles (/uavN/vehicle_state): coverage only from cells a vehicle reached, a "
+          "lagging UAV kept at the last cell it reached, a drifting one followed "
+          "(world.flown)"),
+    Param("flight_file", "", "path", "with follow_vehicles: a JSON file of the flight's "
+          "figures and the vehicles' tracks, rewritten every second and at the end"),
     Param("chaining", "waves", "-", "strict: every UAV waits for all before it; waves: only "
           "for those whose claims can change its decision (the same decisions)",
           choices=("strict", "waves")),
@@ -76,6 +82,9 @@ def load_world(p: dict) -> World:
         changes["seed"] = p["seed"]
     if p["max_steps"] > 0:
         changes["max_steps"] = p["max_steps"]
+    if p["follow_vehicles"] and not p["wait_for_arrival"]:
+        raise ParamError("parameter 'follow_vehicles' needs wait_for_arrival: true (the world "
+                         "follows the vehicles at the close of the rounds that wait for them)")
     if p["min_separation"] >= 0:
         changes["min_separation"] = p["min_separation"]
     return World(dataclasses.replace(scenario, **changes) if changes else scenario)

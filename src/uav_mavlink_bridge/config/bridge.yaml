@@ -16,6 +16,8 @@
     cell_size_m: 5.0            # [m] edge of one cell on the ground
     heading_deg: 90.0           # [deg] bearing of the grid's x axis, clockwise from north (90: x east, y north)
     altitude_m: 10.0            # [m] flight altitude above home
+    altitude_layer_m: 0.0       # [m] UAV i flies altitude_m + (i mod altitude_layers) x this; 0: off
+    altitude_layers: 2          # [-] layers, with altitude_layer_m
     heartbeat_timeout_s: 3.0    # [s] no vehicle heartbeat this long: link lost -> hold, UAV failed
     geofence_margin_m: 5.0      # [m] fence = grid box + margin; targets outside are refused
     arm: true                   # [-] arm the vehicle (mission mode: and start the mission)

@@ -70,6 +70,9 @@ PARAMS = (
     Param("heading_deg", 90.0, "deg", "bearing of the grid's x axis, clockwise from north "
           "(90: x east, y north)", -360.0, 360.0),
     Param("altitude_m", 10.0, "m", "flight altitude above home", 1.0, 500.0),
+    Param("altitude_layer_m", 0.0, "m", "altitude layers: UAV i flies altitude_m + (i mod "
+          "altitude_layers) x this; 0: every UAV at altitude_m", 0.0, 100.0),
+    Param("altitude_layers", 2, "-", "with altitude_layer_m: how many layers", 1, 10),
     Param("heartbeat_timeout_s", 3.0, "s", "no vehicle heartbeat for this long: link lost, "
           "hold, UAV failed (heartbeats come at 1 Hz: at least 1.5)", 1.5, 60.0),
     Param("geofence_margin_m", 5.0, "m", "the fence is the grid's box plus this margin; "
@@ -119,11 +122,20 @@ class FailsafeRefused(ParamError):
     """The vehicle's link-loss failsafe would do nothing: the bridge does not fly it."""
 
 
+def layer_altitude(altitude_m: float, uav_id: int, layer_m: float, layers: int) -> float:
+    """UAV ``uav_id``'s altitude [m above home] with altitude layers (``layer_m`` 0: none)."""
+    return float(altitude_m) + (int(uav_id) % max(int(layers), 1)) * float(layer_m)
+
+
 def bridge_config(p: dict) -> BridgeConfig:
     """The ROS-free config from the declared parameters (ParamError naming a bad one)."""
     names = {f.name for f in dataclasses.fields(BridgeConfig)}
+    fields = {k: v for k, v in p.items() if k in names}
+    if p.get("altitude_layer_m", 0.0) > 0:
+        fields["altitude_m"] = layer_altitude(p["altitude_m"], p["uav_id"],
+                                              p["altitude_layer_m"], p.get("altitude_layers", 2))
     try:
-        return BridgeConfig(**{k: v for k, v in p.items() if k in names}).validate()
+        return BridgeConfig(**fields).validate()
     except ConfigError as e:
         raise ParamError(str(e)) from None
 

@@ -43,6 +43,9 @@ PARAMS = (
           "the order, from the state's arrival; keep it below the simulator's deadline",
           0.001, 60.0),
     Param("seed", 0, "-", "seed of seeded backends (random)", 0, 2**31 - 1),
+    Param("min_separation", -1.0, "cells", "closest two UAVs may pass in the air, the "
+          "simulator's rule the planner avoids (world.separation); -1: the default (1)",
+          -1.0, 3.0),
     Param("wait_for_subscribers", 0, "-", "subscribe to /swarm/state only once /swarm/intents "
           "has this many matched subscriptions (this node's own included), so the simulator, "
           "which waits for the state subscriptions, starts no round before every node hears "
@@ -72,7 +75,9 @@ class PolicyNode(Node):
         except ValueError as e:
             raise ParamError(str(e)) from None
         self.uav_id = self.p["uav_id"]
-        self.chain = IntentChain(self.uav_id, planner, self.p["intent_deadline_s"])
+        sep = self.p["min_separation"]
+        self.chain = IntentChain(self.uav_id, planner, self.p["intent_deadline_s"],
+                                 min_separation=sep if sep >= 0 else None)
         self.times_ms: list[float] = []
         self.intent_pub = self.create_publisher(Intent, INTENT_TOPIC, INTENT_QOS,
                                                 event_callbacks=NO_PUB_EVENTS)

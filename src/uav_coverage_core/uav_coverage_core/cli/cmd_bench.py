@@ -12,7 +12,7 @@ from .cmd_run import _out_dir, _positive
 from .errors import CliError
 
 HELP = ("run a benchmark suite: latency, perf, the paper's experiments, the generalisation "
-        "suite or the swarm across namespaces")
+        "suite, the swarm across namespaces or flights against the vehicle model")
 
 DESCRIPTION = """\
 Run one benchmark suite.
@@ -50,6 +50,12 @@ Run one benchmark suite.
            drone's radio receives per round, steps to tau, equal to loopback, time to the
            first round; swarm.md, swarm.json, swarm_rounds.png in --out (default
            reports/swarm). --quick: 4 and 8 drones, 0 and 20+-5 ms, 40 steps.
+  flight   the demo mission and 8 UAVs on 50x50 flown against the project's vehicle model
+           (run --ros --mavlink sim --wait-for-arrival, 5 m cells, --speed m/s, default 5;
+           the world follows the vehicles): flight time, largest position error, rounds
+           waiting for vehicles, cells credited that no vehicle reached (must be 0),
+           separation violations (must be 0); flight.md, flight.json in --out (default
+           reports/flight). --quick: the demo only.
 
 examples:
   uav-coverage bench --suite latency --json
@@ -59,12 +65,13 @@ examples:
   uav-coverage bench --suite paper --out reports/paper --train-leave-out data/expert300
   uav-coverage bench --suite general --out reports/general
   uav-coverage bench --suite swarm --quick --out reports/swarm
+  uav-coverage bench --suite flight --out reports/flight
 """
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--suite", required=True, choices=("latency", "perf", "paper", "general",
-                                                           "swarm"),
+                                                           "swarm", "flight"),
                         help="which suite to run")
     parser.add_argument("--out", metavar="DIR",
                         help="output folder for REPORT.md and figures (perf, paper; created)")
@@ -96,6 +103,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "--train-leave-out) written (default: the folder of --model)")
     parser.add_argument("--missions", type=_positive, metavar="N",
                         help="general: missions per family (default 20, --quick 3)")
+    parser.add_argument("--speed", type=float, default=5.0, metavar="M_S",
+                        help="flight: the vehicles' top speed [m/s] (default %(default)s)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -158,6 +167,8 @@ def handle(args: argparse.Namespace) -> int:
     if args.suite == "swarm":
         from ..bench.swarm import handle_swarm
         return handle_swarm(args, _out_dir(args.out or "reports/swarm"), say=_say)
+    if args.suite == "flight":
+        return _flight(args)
     from ..bench.paper import PaperConfig, run_paper
 
     changes = {"workers": args.workers, "model": model, **leave_out}
@@ -171,6 +182,16 @@ def handle(args: argparse.Namespace) -> int:
         raise CliError(str(e)) from None
     print(f"report: {out / 'REPORT.md'}")
     return 0
+
+
+def _flight(args) -> int:
+    from ..bench.flight import run_flight
+    if not 0.1 <= args.speed <= 50.0:
+        raise CliError(f"--speed {args.speed:g}: give the vehicles' top speed in 0.1..50 m/s")
+    out = _out_dir(args.out or "reports/flight")
+    results = run_flight(out, quick=args.quick, speed=args.speed, say=_say)
+    print(f"report: {out / 'flight.md'}, {out / 'flight.json'}")
+    return 1 if any("error" in m for m in results) else 0
 
 
 def _latency(args, model) -> int:

@@ -40,10 +40,14 @@ class Choice:
 class IntentChain:
     """The chaining state of UAV ``uav_id`` deciding with ``planner``. ``waves``: wait only for
     the state's wait list of this UAV (strict chaining when the state has none); False:
-    always for every UAV before it (a decider that reads every earlier move, the LLM)."""
+    always for every UAV before it (a decider that reads every earlier move, the LLM).
+    ``min_separation`` [cells]: the simulator's rule the planner avoids (world.separation;
+    None: the default the state's snapshot carries)."""
 
-    def __init__(self, uav_id: int, planner: Planner, deadline_s: float, waves: bool = True):
+    def __init__(self, uav_id: int, planner: Planner, deadline_s: float, waves: bool = True,
+                 min_separation: Optional[float] = None):
         self.uav_id = uav_id
+        self.min_separation = min_separation
         self.waves = waves
         self.planner = planner
         self.deadline_s = deadline_s
@@ -114,6 +118,10 @@ class IntentChain:
         does not spend the time while the ones ahead decide)."""
         if self._snap is None and self.msg is not None:
             self._snap = snapshot_from_states(self.msg)
+            if self.min_separation is not None:
+                import dataclasses
+                self._snap = dataclasses.replace(self._snap,
+                                                 min_separation=float(self.min_separation))
         return self._snap
 
     @property

@@ -272,14 +272,17 @@ def summary(result: MissionResult) -> dict:
     }
 
 
-def write_outputs(result: "MissionResult | dict", out_dir: str | Path) -> dict[str, Path]:
+def write_outputs(result: "MissionResult | dict", out_dir: str | Path,
+                  flown: Optional[dict] = None) -> dict[str, Path]:
     """Write ``summary.json``, ``coverage.png`` and ``paths.png`` into ``out_dir`` (created).
 
     ``result`` is a MissionResult or a summary dict with at least ``scenario``, ``policy``,
     ``grid`` {width, height}, ``threshold``, ``coverage``, ``events_log``, ``trajectories``
     ({uav id: [[t, x, y], ...]}) and optionally ``final_map`` (lists of ``[x, y]`` under
     ``static_obstacles``, ``obstacles``, ``uncovered_free``), so the ROS mission runner can
-    hand in its own plain data. Returns {"summary", "coverage", "paths"}: the file paths."""
+    hand in its own plain data (and ``flown``: the vehicles' tracks, {uav: [[t_s, x, y], ...]},
+    drawn with the summary's ``commanded_trajectories``). Returns {"summary", "coverage",
+    "paths"}: the file paths."""
     data = summary(result) if isinstance(result, MissionResult) else result
     missing = [k for k in ("scenario", "policy", "grid", "threshold", "coverage", "events_log",
                            "trajectories") if k not in data]
@@ -298,5 +301,6 @@ def write_outputs(result: "MissionResult | dict", out_dir: str | Path) -> dict[s
     plot_paths(data["grid"]["width"], data["grid"]["height"], data["trajectories"],
                paths["paths"], static_obstacles=fmap.get("static_obstacles", ()),
                obstacles=fmap.get("obstacles", ()), uncovered_free=fmap.get("uncovered_free"),
-               end_step=end, title=f"paths at t = {end}: {label}")
+               end_step=end, title=f"paths at t = {end}: {label}",
+               commanded=data.get("commanded_trajectories") if flown else None, flown=flown)
     return paths

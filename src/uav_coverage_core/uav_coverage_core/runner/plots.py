@@ -73,11 +73,14 @@ def plot_paths(width: int, height: int, trajectories: dict, path: str | Path, *,
                static_obstacles: Sequence[Sequence[int]] = (),
                obstacles: Sequence[Sequence[int]] = (),
                uncovered_free: Optional[Sequence[Sequence[int]]] = None,
-               end_step: Optional[int] = None, title: str = "") -> Path:
+               end_step: Optional[int] = None, title: str = "",
+               commanded: Optional[dict] = None, flown: Optional[dict] = None) -> Path:
     """The grid with obstacles (static dark, dynamic grey), covered cells (light blue;
     everything free not in ``uncovered_free``) and every UAV's path from
     ``trajectories`` ({uav id: [[t, x, y], ...]}): start o, end square, or X where a path
-    stops before ``end_step`` (the UAV failed)."""
+    stops before ``end_step`` (the UAV failed). With vehicles: ``commanded`` (the cells as
+    commanded, same form; drawn instead of ``trajectories`` when given) and ``flown`` ({uav id:
+    [[t_s, x, y], ...]}: the vehicles' reported positions [cells]) as a thin dotted line."""
     path = Path(path)
     grid = np.zeros((height, width), dtype=np.int8)
     grid[:] = 1 if uncovered_free is not None else 0
@@ -93,8 +96,14 @@ def plot_paths(width: int, height: int, trajectories: dict, path: str | Path, *,
     ax.imshow(grid, cmap=_MAP_COLOURS, vmin=0, vmax=3, origin="lower", interpolation="nearest",
               extent=(-0.5, width - 0.5, -0.5, height - 0.5))
     colours = plt.get_cmap("tab10")
-    for k, (uid, points) in enumerate(sorted(trajectories.items(), key=lambda kv: int(kv[0]))):
+    drawn = commanded or trajectories
+    order = sorted(set(drawn) | set(flown or {}), key=int)
+    for k, uid in enumerate(order):
         colour = colours(k % 10)
+        track = np.asarray((flown or {}).get(uid, ()), dtype=float).reshape(-1, 3)
+        if len(track):
+            ax.plot(track[:, 1], track[:, 2], ":", color=colour, lw=1.0, alpha=0.9)
+        points = drawn.get(uid, ())
         for j, seg in enumerate(_segments(points)):
             ax.plot(seg[:, 1], seg[:, 2], "-", color=colour, lw=1.6, alpha=0.9,
                     label=f"UAV {uid}" if j == 0 else None)
@@ -107,8 +116,10 @@ def plot_paths(width: int, height: int, trajectories: dict, path: str | Path, *,
     ax.set_xlabel("x [cells]")
     ax.set_ylabel("y [cells]")
     ax.set_title(title or "UAV paths")
-    ax.text(0.0, -0.08, "o start   \u25a0 end   X failed", transform=ax.transAxes, fontsize=8,
-            va="top")
+    key = "o start   \u25a0 end   X failed"
+    if flown:
+        key += "   solid: cells commanded   dotted: positions flown"
+    ax.text(0.0, -0.08, key, transform=ax.transAxes, fontsize=8, va="top")
     if trajectories:
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     fig.tight_layout()

@@ -28,7 +28,8 @@ reason, ``teacher_traces.jsonl``; its costs in summary.json's ``teacher`` sectio
 ``--policy llm`` deadlines: ``teacher_deadlines``. With ``--mavlink`` the simulator does not
 wait for the vehicles: the bridges stay up ``bridge_linger_s`` after the mission, for the
 vehicles to fly the cells still queued; with ``--wait-for-arrival`` too it does (its
-``wait_for_arrival``: a round lasts until every vehicle has reached its cell).
+``wait_for_arrival``: a round lasts until every vehicle has reached its cell) and the world
+follows the vehicles (its ``follow_vehicles``, ``world.flown``; figures in ``flight.json``).
 """
 from __future__ import annotations
 
@@ -110,6 +111,19 @@ class RosMission:
     def status_path(self) -> Path:
         return self.out_dir / "status.json"
 
+    @property
+    def flight_path(self) -> Path:
+        """The simulator's ``flight_file`` when the world follows the vehicles."""
+        return self.out_dir / "flight.json"
+
+    def follow_params(self) -> dict:
+        """With bridges and ``wait_for_arrival``: the world follows the vehicles (the cell
+        edge [m] the bridges fly), unless the caller set ``follow_vehicles`` itself."""
+        if not (self.mavlink and self.sim_params.get("wait_for_arrival")):
+            return {}
+        return {"follow_vehicles": True, "flight_file": str(self.flight_path),
+                "cell_size_m": float(self.mavlink_params.get("cell_size_m", 5.0))}
+
     def child_env(self) -> dict:
         from ..workspace import workspace_env
 
@@ -134,6 +148,7 @@ class RosMission:
         if self.env is None:
             self.env = self.child_env()
         self.status_path.unlink(missing_ok=True)
+        self.flight_path.unlink(missing_ok=True)
         for old in (self.out_dir / "logs").glob("*.log"):
             old.unlink()     # this run's logs only (the folder's lock keeps others out)
         if self.mavlink == "sim":                    # --mavlink sim: our vehicle model per UAV
@@ -164,7 +179,8 @@ class RosMission:
                "scenario": str(self.scenario_path), "intent_deadline_s": float(self.deadline_s),
                "max_retries": int(self.max_retries), "step_period_s": float(self.step_period_s),
                "linger_s": float(self.linger_s), "status_file": str(self.status_path),
-               "wait_for_subscribers": n_subs, "wait_for_publishers": n_pubs, **self.sim_params}
+               "wait_for_subscribers": n_subs, "wait_for_publishers": n_pubs,
+               **self.follow_params(), **self.sim_params}
         self._start("sim", "uav_coverage_sim", "sim_node", params=sim)
         return self
 
@@ -209,9 +225,22 @@ class RosMission:
     def start_teacher(self) -> NodeProcess:
         """The one teacher node, deciding for every UAV (``teacher_params``: backend, ...)."""
         wait = self.chain_wait_s if self.chain_wait_s is not None else self.deadline_s / 2
-        params = {"intent_deadline_s": float(wait), **(self.teacher_params or {})}
+        params = {"intent_deadline_s": float(wait), "min_separation": self.min_separation(),
+                  **(self.teacher_params or {})}
         self.killed.discard("teacher")
         return self._start("teacher", "llm_teacher_node", "teacher_node", params=params)
+
+    def min_separation(self) -> float:
+        """[cells] the separation rule the simulator applies (its ``min_separation`` or the
+        scenario's), for the deciders to plan with."""
+        sep = float(self.sim_params.get("min_separation", -1.0))
+        if sep < 0:
+            from ..scenario.loader import load_scenario
+            try:
+                sep = float(load_scenario(self.scenario_path).min_separation)
+            except (OSError, ValueError):
+                return -1.0       # the simulator reports the bad file
+        return sep
 
     def start_policy(self, uid: int) -> NodeProcess:
         """(Re)start the policy node of UAV ``uid`` in namespace ``/uav<uid>``."""
@@ -220,7 +249,7 @@ class RosMission:
         hearers = len(set(self.uav_ids) | {int(uid)}) + 1 + (1 if self.record else 0)
         params = {"uav_id": int(uid), "backend": self.policy, "intent_deadline_s": float(wait),
                   "wait_for_subscribers": hearers, "publish_values": bool(self.record_values),
-                  **self.policy_params}
+                  "min_separation": self.min_separation(), **self.policy_params}
         self.killed.discard(f"uav{uid}")
         return self._start(f"uav{uid}", "uav_policy_node", "policy_node",
                            namespace=f"/uav{uid}", params=params)

@@ -128,6 +128,8 @@ def _fly(args) -> int:
     from .ros_recorder import merge_parts
     recorder = merge_parts(mission)        # parts of a restarted recorder -> one bag
     data = summary_from_bag(mission.bag_dir, scenario, args.policy, wall_s=wall_s)
+    from .ros_summary import add_flight
+    tracks = add_flight(data, mission.flight_path)   # the world followed the vehicles
     if recorder is not None:
         recorder["lost_steps"] = data["ros"]["state_gaps"]
         data["ros"]["recorder"] = recorder
@@ -148,8 +150,11 @@ def _fly(args) -> int:
             "connection:=")) for u, argv in mission.bridges}
     if mission.teacher_params is not None:
         data["teacher"] = _teacher_costs(mission.teacher_bag_dir)
-    paths = write_outputs(data, out)
+    paths = write_outputs(data, out, flown=tracks)
     print(report_line(data))
+    if data.get("flight"):
+        from .ros_summary import flight_line
+        print(flight_line(data["flight"]))
     if data.get("teacher"):
         print(teacher_line(data["teacher"]))
     print(f"bag: {mission.bag_dir}")

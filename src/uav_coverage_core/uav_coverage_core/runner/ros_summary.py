@@ -5,6 +5,11 @@ The bag's ``/swarm/state`` messages give every UAV's cell and the obstacles at e
 missing UAVs and the round times, ``/uavN/rejection`` the refused moves. They are turned into
 the headless runner's step records, so the same independent ``audit`` counts violations and
 ``summary.json`` has the headless fields (plus ``ros``: round times, missing UAVs).
+
+When the world follows the vehicles (``world.flown``), state t commands the cells and the
+world's cell of step t is settled only when its round closes: it is read from state t+1's
+paths (the same as state t's cells when nothing was corrected); the cells as commanded go to
+``commanded_trajectories`` when any differ.
 """
 from __future__ import annotations
 
@@ -16,6 +21,7 @@ import numpy as np
 from ..bags.reader import MissionRecord, read_mission
 from ..scenario.model import Scenario
 from ..world.reasons import REASON_CODES, reason_kind
+from ..world.msg_codec import moves_path
 from ..world.world import World, no_free_cell_reason
 from .headless import MissionResult, StepRecord, audit, decision_stats, trajectories
 
@@ -24,13 +30,37 @@ def _agents(states) -> dict[int, object]:
     return {int(a.id): a for a in states.agents}
 
 
+def _msg_path(states, a) -> tuple:
+    """The cells agent ``a`` of an AgentStates message has flown, oldest first."""
+    if getattr(states, "packed", False) and len(a.moves):
+        return moves_path(int(a.x), int(a.y), a.moves, int(states.width))
+    w = max(int(states.width), 1)
+    return tuple((int(i) % w, int(i) // w) for i in a.path)
+
+
+def settled(steps, commanded: list[dict]) -> list[dict]:
+    """The world's cell of each UAV at each recorded step, as settled when the step's round
+    closed (``world.flown``): the next state's path at that step where there is one."""
+    out = [dict(c) for c in commanded]
+    for i in range(len(steps) - 1):
+        if int(steps[i + 1].step) != int(steps[i].step) + 1:
+            continue
+        nxt = _agents(steps[i + 1].states)
+        for uid in out[i]:
+            a = nxt.get(uid)
+            path = _msg_path(steps[i + 1].states, a) if a is not None else ()
+            if len(path) >= 2:
+                out[i][uid] = path[-2]
+    return out
+
+
 def step_records(record: MissionRecord) -> tuple[list[dict], list[StepRecord], list[dict]]:
     """``(positions, records, events_log)`` of the recorded mission: positions[i] {uav: cell}
-    of the alive UAVs at the i-th recorded step; one StepRecord per pair of consecutive steps;
-    failures and joins as the world logs them ({step, fail} / {step, join, cell})."""
+    of the alive UAVs at the i-th recorded step (as settled, ``settled``); one StepRecord per
+    pair of consecutive steps; failures and joins as the world logs them ({step, fail} /
+    {step, join, cell})."""
     steps = record.steps
-    recorded = [{uid: (int(a.x), int(a.y)) for uid, a in _agents(s.states).items() if a.alive}
-                for s in steps]
+    recorded = settled(steps, commanded_cells(record))
     positions = _dense_positions(steps, recorded)
     records: list[StepRecord] = []
     events: list[dict] = []
@@ -63,6 +93,12 @@ def step_records(record: MissionRecord) -> tuple[list[dict], list[StepRecord], l
                 events.append({"step": int(s1.step), "join": uid,
                                "cell": list(recorded[i + 1][uid])})
     return positions, records, events
+
+
+def commanded_cells(record: MissionRecord) -> list[dict]:
+    """{uav: cell} of the alive UAVs in each recorded state, as it commanded them."""
+    return [{uid: (int(a.x), int(a.y)) for uid, a in _agents(s.states).items() if a.alive}
+            for s in record.steps]
 
 
 def _dense_positions(steps, recorded: list[dict]) -> list[dict]:
@@ -156,6 +192,9 @@ def summary_from_bag(bag_dir: str | Path, scenario: Scenario, policy: str,
                 for s in record.steps
                 if s.status is not None and getattr(s.status, "plan_disagreements", 0)}
     rejected = rejection_counts(bag_dir)
+    commanded = commanded_cells(record)
+    extra = ({"commanded_trajectories": trajectories(commanded)}
+             if len(commanded) == len(positions) and commanded != positions else {})
     return {
         "scenario": scenario.name, "policy": policy, "seed": scenario.seed,
         "uavs": len(scenario.uavs), "radii": [u.radius for u in scenario.uavs],
@@ -178,5 +217,37 @@ def summary_from_bag(bag_dir: str | Path, scenario: Scenario, policy: str,
                 "round_time": decision_stats([r / 1e3 for r in rounds]),
                 "missing": missing, "stale_rejections": rejected["stale"],
                 "plan_disagreements": disagree},
+        **extra,
     }
 
+
+
+def add_flight(data: dict, flight_file: str | Path) -> Optional[dict]:
+    """With the world following the vehicles: summary.json's ``flight`` from the simulator's
+    ``flight_file`` (flight time [s], largest position error [m], rounds that waited for the
+    vehicles, arrival timeouts, lagging and drift events, cells credited that no vehicle
+    reached) into ``data``. Returns the vehicles' tracks for ``paths.png`` (None: no file)."""
+    import json
+
+    path = Path(flight_file)
+    if not path.is_file():
+        return None
+    try:
+        flight = json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        data.setdefault("warnings", []).append(f"{path}: unreadable ({e}); no flight figures")
+        return None
+    tracks = flight.pop("tracks", {})
+    for key in ("lag_events", "drift_events"):
+        flight[key] = flight.get(key, [])[:50]
+    data["flight"] = flight
+    return tracks
+
+
+def flight_line(f: dict) -> str:
+    """One line of summary.json's ``flight``."""
+    return (f"flight: {f.get('flight_time_s')} s, largest position error "
+            f"{f.get('max_position_error_m')} m, {f.get('rounds_waited')} rounds waited for "
+            f"vehicles ({f.get('arrival_timeouts')} timed out), {f.get('lagging')} lagging, "
+            f"{f.get('drifts')} drifts, {f.get('credited_unreached')} cells credited that no "
+            "vehicle reached")
