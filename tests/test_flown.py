@@ -82,6 +82,18 @@ def test_a_vehicle_off_its_course_is_followed_and_a_taken_cell_is_not_taken():
     assert w.uavs[1].cell == (2, 0) and f.credited_unreached(w) == 0
 
 
+def test_closest_approach_of_two_tracks_in_time():
+    from uav_coverage_core.world.flown import closest_approach
+
+    # crossing paths: at the same time they meet; one second apart, 0.71 cells (3.5 m)
+    a = [[0.0, 0.0, 0.0], [10.0, 10.0, 0.0]]
+    b = [[0.0, 5.0, -5.0], [10.0, 5.0, 5.0]]
+    assert abs(closest_approach({"0": a, "1": b}, 5.0) - 0.0) < 1e-6       # same time: meet
+    late = [[1.0, 5.0, -5.0], [11.0, 5.0, 5.0]]
+    assert abs(closest_approach({"0": a, "1": late}, 5.0) - 5.0 * 2 ** 0.5 / 2) < 0.05
+    assert closest_approach({"0": a}, 5.0) == float("inf")
+
+
 def test_geometry_helpers():
     assert vehicle_cell(2.49, -0.49) == (2, 0) and vehicle_cell(2.5, 0.5) == (3, 1)
     assert abs(course_distance((1.0, 1.0), (0, 0), (2, 0)) - 1.0) < 1e-12

@@ -7,8 +7,9 @@ and whether tau was reached, the flight time [s] (first state to the last round'
 largest position error [m] (a vehicle's reported position at a round's close from the centre
 of its commanded cell), the rounds that waited for vehicles (and how many ran out the arrival
 timeout), lagging and drift events, cells credited that no vehicle reached (from the vehicles'
-own position reports: must be 0), and the executed violations of the independent audit
-(swap and separation, all kinds; must be 0). Missions: the demo (``scenarios/demo.yaml``, 4
+own position reports: must be 0), the executed violations of the independent audit (swap and
+separation, all kinds; must be 0) and the closest horizontal approach of two vehicles [m]
+(their reported tracks, every UAV at one altitude). Missions: the demo (``scenarios/demo.yaml``, 4
 UAVs on 30x30) and 8 UAVs on 50x50 (``--quick``: the demo only).
 Writes ``flight.md`` and ``flight.json`` into ``--out`` (default reports/flight).
 """
@@ -36,7 +37,7 @@ uavs:
      (1, 49, 25)]))
 COLUMNS = ("mission", "UAVs", "steps", "reached", "flight [s]", "max pos. error [m]",
            "rounds waited", "timeouts", "lagging", "drifts", "credited unreached",
-           "separation viol.", "all viol.", "wall [s]")
+           "separation viol.", "all viol.", "closest approach [m]", "wall [s]")
 
 
 def missions(out: Path, quick: bool) -> list[Path]:
@@ -70,7 +71,8 @@ def fly(scenario: Path, out: Path, speed: float) -> dict:
             "lagging": f.get("lagging"), "drifts": f.get("drifts"),
             "credited_unreached": f.get("credited_unreached"),
             "separation_violations": v.get("swap", 0) + v.get("separation", 0),
-            "violations": sum(v.values()), "wall_s": round(wall, 1), "speed_mps": speed,
+            "violations": sum(v.values()), "closest_approach_m": f.get("closest_approach_m"),
+            "wall_s": round(wall, 1), "speed_mps": speed,
             "out": str(out)}
 
 
@@ -80,7 +82,7 @@ def row(m: dict) -> list:
     return [m["mission"], m["uavs"], m["steps"], m["reached"], m["flight_time_s"],
             m["max_position_error_m"], m["rounds_waited"], m["arrival_timeouts"], m["lagging"],
             m["drifts"], m["credited_unreached"], m["separation_violations"], m["violations"],
-            m["wall_s"]]
+            m["closest_approach_m"], m["wall_s"]]
 
 
 def line(m: dict) -> str:
@@ -92,7 +94,8 @@ def line(m: dict) -> str:
             f"{m['max_position_error_m']} m, rounds waiting for vehicles {m['rounds_waited']} "
             f"({m['arrival_timeouts']} timed out), lagging {m['lagging']}, drifts {m['drifts']}; "
             f"cells credited that no vehicle reached {m['credited_unreached']}; separation "
-            f"violations {m['separation_violations']} (all {m['violations']}); wall {m['wall_s']} s")
+            f"violations {m['separation_violations']} (all {m['violations']}), closest approach "
+            f"of two vehicles {m['closest_approach_m']} m; wall {m['wall_s']} s")
 
 
 def run_flight(out: Path, quick: bool = False, speed: float = 5.0,

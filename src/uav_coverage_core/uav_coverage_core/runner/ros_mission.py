@@ -21,7 +21,8 @@ Processes and domains: ``runner.ros_processes``.
 Progress: the simulator rewrites a small JSON status file every step (its ``status_file``
 parameter); the runner polls it (step, C(t), done) for the progress line and the end.
 Files in ``--out``: ``bag/`` (rosbag2, MCAP), ``logs/<node>.log``, ``scenario.yaml`` (the
-scenario flown, overrides applied), ``status.json``, and the three outputs; with ``--policy
+scenario flown, overrides applied), ``status.json`` (``flight.json`` when the world follows
+the vehicles), and the three outputs; with ``--policy
 llm`` also ``teacher_bags/`` (the teacher node's bag: intents with every candidate's value and
 reason, ``teacher_traces.jsonl``; its costs in summary.json's ``teacher`` section).
 

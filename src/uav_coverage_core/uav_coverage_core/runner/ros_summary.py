@@ -238,6 +238,9 @@ def add_flight(data: dict, flight_file: str | Path) -> Optional[dict]:
         data.setdefault("warnings", []).append(f"{path}: unreadable ({e}); no flight figures")
         return None
     tracks = flight.pop("tracks", {})
+    from ..world.flown import closest_approach
+    near = closest_approach(tracks, float(flight.get("cell_size_m", 1.0)))
+    flight["closest_approach_m"] = round(near, 3) if near != float("inf") else None
     for key in ("lag_events", "drift_events"):
         flight[key] = flight.get(key, [])[:50]
     data["flight"] = flight
@@ -250,4 +253,4 @@ def flight_line(f: dict) -> str:
             f"{f.get('max_position_error_m')} m, {f.get('rounds_waited')} rounds waited for "
             f"vehicles ({f.get('arrival_timeouts')} timed out), {f.get('lagging')} lagging, "
             f"{f.get('drifts')} drifts, {f.get('credited_unreached')} cells credited that no "
-            "vehicle reached")
+            f"vehicle reached, closest approach of two vehicles {f.get('closest_approach_m')} m")

@@ -242,3 +242,22 @@ class Follower:
     def _refresh(world: World) -> None:
         if len(world.coverage_history) == world.step + 1:
             world.coverage_history[-1] = world.coverage()
+
+
+def closest_approach(tracks: dict, cell_size_m: float, rate_hz: float = 10.0) -> float:
+    """The least horizontal distance [m] between two vehicles at one time, from their tracks
+    ({uav: [[t_s, x, y], ...]}, grid points [cells]; linear in time between the points, each
+    track held at its ends), sampled at ``rate_hz`` over the common span. inf: fewer than two
+    tracks."""
+    series = [np.asarray(tr, dtype=float).reshape(-1, 3) for tr in tracks.values() if len(tr)]
+    if len(series) < 2:
+        return math.inf
+    t0, t1 = max(s[0, 0] for s in series), max(s[-1, 0] for s in series)
+    ts = np.arange(t0, max(t1, t0) + 1e-9, 1.0 / rate_hz)
+    pos = [np.stack([np.interp(ts, s[:, 0], s[:, 1]), np.interp(ts, s[:, 0], s[:, 2])], axis=1)
+           for s in series]
+    best = math.inf
+    for i in range(len(pos)):
+        for j in range(i + 1, len(pos)):
+            best = min(best, float(np.min(np.linalg.norm(pos[i] - pos[j], axis=1))))
+    return best * float(cell_size_m)
