@@ -111,12 +111,21 @@ def _route(uncovered: np.ndarray, rect: Rect, p: Cell, r: int, horizontal: bool,
     return route
 
 
+NOT_UNCOVERED = 1 << 24   # added to the footprint counts of cells not to cover (prune)
+
+
 def prune(uncovered: np.ndarray, p: Cell, r: int, route: list[Cell]) -> list[Cell]:
     """Drop waypoints whose footprint holds no uncovered cell that no other footprint of the
     route covers, as long as the moves around it stay within r."""
     h, w = uncovered.shape
-    cnt = np.zeros((h, w), dtype=np.int32)
-    pts = [tuple(p)] + list(route)
+    # on the window of the footprints (its origin shifted to (0, 0)): footprints per cell,
+    # NOT_UNCOVERED more on cells not to cover, so "an uncovered cell no other footprint
+    # covers" is a count <= 1
+    xs, ys = [int(p[0])] + [c[0] for c in route], [int(p[1])] + [c[1] for c in route]
+    ox, oy = max(min(xs) - r, 0), max(min(ys) - r, 0)
+    ex, ey = min(max(xs) + r + 1, w), min(max(ys) + r + 1, h)
+    pts = [(int(p[0]) - ox, int(p[1]) - oy)] + [(c[0] - ox, c[1] - oy) for c in route]
+    cnt = np.where(uncovered[oy:ey, ox:ex], 0, NOT_UNCOVERED).astype(np.int32)
     for x, y in pts:
         cnt[max(0, y - r):y + r + 1, max(0, x - r):x + r + 1] += 1
     # a waypoint whose footprint holds an uncovered cell no other footprint covers keeps it
@@ -133,7 +142,7 @@ def prune(uncovered: np.ndarray, p: Cell, r: int, route: list[Cell]) -> list[Cel
             x, y = pts[k]
             sl = (slice(max(0, y - r), y + r + 1), slice(max(0, x - r), x + r + 1))
             prev = pts[k - 1]
-            if (uncovered[sl] & (cnt[sl] <= 1)).any():
+            if (cnt[sl] <= 1).any():
                 pinned[k] = True
             elif k == len(pts) - 1 or max(abs(pts[k + 1][0] - prev[0]),
                                           abs(pts[k + 1][1] - prev[1])) <= r:
@@ -143,7 +152,7 @@ def prune(uncovered: np.ndarray, p: Cell, r: int, route: list[Cell]) -> list[Cel
                 changed = True
                 continue
             k += 1
-    return pts[1:]
+    return [(x + ox, y + oy) for x, y in pts[1:]]
 
 
 def _best_route(uncovered: np.ndarray, rect: Rect, p: Cell, r: int, prune_limit: int,

@@ -148,44 +148,42 @@ class Partitioner:
         if hi - lo < 2:
             return []
         s = np.arange(lo + 1, hi)
-        one = np.ones_like(s)
+        ns = len(s)
+        # the rectangles of side A at every cut, then those of side B, as one array each
+        lo_side = np.concatenate([np.full(ns, lo), s])
+        hi_side = np.concatenate([s, np.full(ns, hi)])
         if axis == 0:
-            ra = (rect.x0 * one, s, rect.y0 * one, rect.y1 * one)
-            rb = (s, rect.x1 * one, rect.y0 * one, rect.y1 * one)
+            rab = (lo_side, hi_side, np.full(2 * ns, rect.y0), np.full(2 * ns, rect.y1))
         else:
-            ra = (rect.x0 * one, rect.x1 * one, rect.y0 * one, s)
-            rb = (rect.x0 * one, rect.x1 * one, s, rect.y1 * one)
+            rab = (np.full(2 * ns, rect.x0), np.full(2 * ns, rect.x1), lo_side, hi_side)
         order = sorted(members, key=lambda k: (self.pos[k][axis], self.pos[k][1 - axis], k))
         n = len(order)
-        work_a = rect_count(self.table, *ra).astype(float)
-        work_b = rect_count(self.table, *rb).astype(float)
+        work = rect_count(self.table, *rab).astype(float)
+        work_a, work_b = work[:ns], work[ns:]
         rate = np.array([zigzag_rate(self.radii[k]) for k in order], float) * self.efficiency
 
         px = np.array([self.pos[k][0] for k in order])[:, None]
         py = np.array([self.pos[k][1] for k in order])[:, None]
         rr = np.array([self.radii[k] for k in order])[:, None]
 
-        def approach(rects):  # (n, S): steps from each UAV to each rectangle
-            x0, x1, y0, y1 = rects
-            dx = np.maximum(np.maximum(x0 - px, px - (x1 - 1)), 0)
-            dy = np.maximum(np.maximum(y0 - py, py - (y1 - 1)), 0)
-            return np.ceil(np.maximum(dx, dy) / rr)
+        # (n, 2S): steps from each UAV to each rectangle
+        x0, x1, y0, y1 = rab
+        dx = np.maximum(np.maximum(x0 - px, px - (x1 - 1)), 0)
+        dy = np.maximum(np.maximum(y0 - py, py - (y1 - 1)), 0)
+        app = np.ceil(np.maximum(dx, dy) / rr)
+        app_a, app_b = app[:, :ns], app[:, ns:]
 
-        # (n, S) lane-model times, both sides in one call; beyond singles_upto only those of
-        # a lone first UAV on side A and a lone last one on side B are read
-        ns = len(s)
+        # (n, S) lane-model times; beyond singles_upto only those of a lone first UAV on
+        # side A and a lone last one on side B are read
         if n <= max(self.singles_upto, 2):
-            both = leaf_time_vec(tuple(np.concatenate(v) for v in zip(ra, rb)), (px, py), rr)
-            leaf_a = np.where(work_a > 0, both[:, :ns], 0.0)
-            leaf_b = np.where(work_b > 0, both[:, ns:], 0.0)
+            both = np.where(work > 0, leaf_time_vec(rab, (px, py), rr), 0.0)
+            leaf_a, leaf_b = both[:, :ns], both[:, ns:]
         else:
             pick = np.repeat([0, n - 1], ns)
-            both = leaf_time_vec(tuple(np.concatenate(v) for v in zip(ra, rb)),
-                                 (px[pick, 0], py[pick, 0]), rr[pick, 0])
+            both = np.where(work > 0, leaf_time_vec(rab, (px[pick, 0], py[pick, 0]),
+                                                    rr[pick, 0]), 0.0)
             leaf_a, leaf_b = np.zeros((n, ns)), np.zeros((n, ns))
-            leaf_a[0] = np.where(work_a > 0, both[:ns], 0.0)
-            leaf_b[n - 1] = np.where(work_b > 0, both[ns:], 0.0)
-        app_a, app_b = approach(ra), approach(rb)
+            leaf_a[0], leaf_b[n - 1] = both[:ns], both[ns:]
         cum_a = np.cumsum(app_a, axis=0)                    # row c-1: sum over order[:c]
         cum_b = np.cumsum(app_b[::-1], axis=0)[::-1]        # row c: sum over order[c:]
         cum_rate = np.cumsum(rate)
@@ -219,11 +217,9 @@ class Partitioner:
         ea, eb = np.concatenate(rows_a), np.concatenate(rows_b)
         m = np.maximum(ea, eb)
         best = np.argsort(m, axis=1, kind="stable")[:, :self.cut_candidates]
-        out = []
-        for j, (a, b) in enumerate(names):
-            for i in best[j]:
-                out.append((float(m[j, i]), float(ea[j, i] + eb[j, i]), axis, int(s[i]), a, b))
-        return out
+        ms, sums, cuts = m.tolist(), (ea + eb).tolist(), s.tolist()
+        return [(ms[j][i], sums[j][i], axis, cuts[i], a, b)
+                for j, (a, b) in enumerate(names) for i in best[j].tolist()]
 
     def solve(self, rect: Rect, members: list[int], depth: int = 0):
         """``(estimated makespan [steps], [(rect, uav index), ...])``."""
