@@ -164,3 +164,18 @@ def test_deciders_plan_with_the_separation_rule_they_are_given():
     for chain in (given, default):
         chain.on_state(msg, now=0.0)
     assert given.snap.min_separation == 2.5 and default.snap.min_separation == 1.0
+
+
+def test_the_ros_runner_hands_the_deciders_the_simulators_separation(tmp_path):
+    from uav_coverage_core.runner.ros_mission import RosMission
+
+    sc = tmp_path / "sep.yaml"
+    sc.write_text("name: sep\nseed: 1\ngrid: {width: 6, height: 6}\nthreshold: 0.9\n"
+                  "max_steps: 10\nmin_separation: 2.0\nuavs:\n  - {id: 0, radius: 1}\n")
+    assert RosMission(sc, tmp_path / "run").min_separation() == 2.0           # the scenario's
+    assert RosMission(sc, tmp_path / "run", sim_params={"min_separation": 0.5}).min_separation() == 0.5
+    m = RosMission(sc, tmp_path / "run", mavlink="sim", sim_params={"wait_for_arrival": True},
+                   mavlink_params={"cell_size_m": "4"})
+    assert m.follow_params() == {"follow_vehicles": True, "cell_size_m": 4.0,
+                                 "flight_file": str(tmp_path / "run" / "flight.json")}
+    assert RosMission(sc, tmp_path / "run", mavlink="sim").follow_params() == {}
