@@ -54,3 +54,37 @@ def test_scalar_lane_time_equals_the_vectorised_one():
         want = float(leaf_time_vec((x0, x1, y0, y1), p, r))
         got = _leaf_time_one((x0, x1, y0, y1), p, r)
         assert type(got) is float and got == want
+
+
+def test_help_targets_leave_out_the_cells_the_other_routes_sweep():
+    """A UAV whose route is done helps where no other route's next 400 waypoints sweep."""
+    from uav_coverage_core.planners.expert import ExpertPlanner
+    from uav_coverage_core.scenario.model import Scenario, UavSpec
+    from uav_coverage_core.world.world import World
+
+    rng = np.random.default_rng(3)
+    for trial in range(6):
+        w, h, n = int(rng.integers(12, 40)), int(rng.integers(10, 30)), int(rng.integers(2, 8))
+        cells = rng.choice(w * h, n, replace=False)
+        uavs = tuple(UavSpec(i, int(rng.integers(1, 4)), (int(c % w), int(c // w)))
+                     for i, c in enumerate(cells))
+        snap = World(Scenario("help", trial, w, h, uavs, max_steps=50)).snapshot()
+        expert = ExpertPlanner()
+        expert.plan_costs(snap, 0)
+        st = expert._state
+        done = [i for i in st.tracks if i % 2 == 0]
+        for i in done:                       # these UAVs' routes are done
+            st.tracks[i].ptr = len(st.tracks[i].route)
+        expert._ctx = None
+        ctx = expert._prepare(snap)
+        uncovered = ~snap.obstacles & ~snap.covered
+        for i in done:
+            swept = np.zeros_like(uncovered)
+            for j, tr in st.tracks.items():
+                if j != i:
+                    for x, y in tr.route[tr.ptr:tr.ptr + 400]:
+                        r = tr.radius
+                        swept[max(y - r, 0):y + r + 1, max(x - r, 0):x + r + 1] = True
+            want = uncovered & ~swept
+            want = want if want.any() else uncovered
+            assert np.array_equal(ctx.help_target[i], want), (trial, i)

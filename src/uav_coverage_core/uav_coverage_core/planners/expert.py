@@ -171,21 +171,40 @@ class ExpertPlanner(Planner):
         st.step, st.covered = snap.step, snap.covered.copy()
         self._state = st
         self._ctx = ctx = _StepContext(snap, uncovered)
-        for i, tr in st.tracks.items():
-            if tr.target is None:
-                ctx.help_target[i] = self._help_target(st, snap, uncovered, i)
+        done = [i for i, tr in st.tracks.items() if tr.target is None]
+        if done:
+            counts = self._sweep_counts(st, uncovered.shape)
+            total = sum(counts.values()) if counts else np.zeros(uncovered.shape, np.int32)
+            for i in done:
+                swept = (total - counts[i] if i in counts else total) > 0
+                ctx.help_target[i] = self._help_target(uncovered, swept)
         return ctx
 
     @staticmethod
-    def _help_target(st: _State, snap: Snapshot, uncovered: np.ndarray, uav_id: int) -> np.ndarray:
-        """Uncovered cells that no other UAV's remaining route sweeps (all uncovered cells if
-        the routes sweep them all)."""
-        h, w = uncovered.shape
-        swept = np.zeros_like(uncovered)
+    def _sweep_counts(st: _State, shape: tuple[int, int]) -> dict[int, np.ndarray]:
+        """Per UAV with route left: how many footprints of the next 400 waypoints of its route
+        cover each cell ``(H, W)`` (a difference table of the boxes, summed)."""
+        h, w = shape
+        out = {}
         for j, tr in st.tracks.items():
-            if j != uav_id:
-                for c in tr.route[tr.ptr:tr.ptr + 400]:
-                    swept[footprint_slices(c, tr.radius, w, h)] = True
+            ahead = tr.route[tr.ptr:tr.ptr + 400]
+            if not ahead:
+                continue
+            xy = np.asarray(ahead, dtype=np.int64)
+            r = tr.radius
+            x0, x1 = np.clip(xy[:, 0] - r, 0, w), np.clip(xy[:, 0] + r + 1, 0, w)
+            y0, y1 = np.clip(xy[:, 1] - r, 0, h), np.clip(xy[:, 1] + r + 1, 0, h)
+            diff = np.zeros((h + 1, w + 1), dtype=np.int32)
+            for ys, xs, v in ((y0, x0, 1), (y0, x1, -1), (y1, x0, -1), (y1, x1, 1)):
+                np.add.at(diff, (ys, xs), v)
+            out[j] = np.cumsum(np.cumsum(diff, axis=0), axis=1)[:h, :w]
+        return out
+
+    @staticmethod
+    def _help_target(uncovered: np.ndarray, swept: np.ndarray) -> np.ndarray:
+        """Uncovered cells that no other UAV's remaining route sweeps (``swept``: cells in a
+        footprint of the next 400 waypoints of another UAV's route); all uncovered cells if
+        the routes sweep them all."""
         target = uncovered & ~swept
         return target if target.any() else uncovered
 
