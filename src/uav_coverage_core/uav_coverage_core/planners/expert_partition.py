@@ -92,8 +92,11 @@ def leaf_time_vec(rects, p, r) -> np.ndarray:
     """Estimated sweep steps [steps] of many rectangles ``(x0, x1, y0, y1)`` (arrays), each
     taken as full. Calibrated on ``expert_lanes.leaf_route`` (about one step high). ``p = (px, py)`` and ``r`` may be arrays that
     broadcast against the rectangles (several UAVs at once)."""
-    x0, x1, y0, y1 = rects
-    px, py = p
+    # float64 from the start: the same values (small integers and their quotients), without
+    # numpy's slower mixed int/float loops
+    x0, x1, y0, y1 = (np.asarray(v, dtype=np.float64) for v in rects)
+    px, py = (np.asarray(v, dtype=np.float64) for v in p)
+    r = np.asarray(r, dtype=np.float64)
     # steps to the nearest corner entry (a footprint flush with two sides)
     ax = np.minimum(np.abs(px - (x0 + r)), np.abs(px - (x1 - 1 - r)))
     ay = np.minimum(np.abs(py - (y0 + r)), np.abs(py - (y1 - 1 - r)))
