@@ -112,3 +112,24 @@ def test_student_inputs_are_the_collated_batch_of_its_encoding():
             assert cells == tuple(snap.actions(uid))
             claimed[uid] = cells[int(rng.integers(len(cells)))]
         world.apply(claimed)
+
+
+def test_student_q_mapping_clips_and_zeroes_nan(tmp_path):
+    """The network's q -> Q in [0, 100]: NaN -> 0, +inf -> 100, -inf and negatives -> 0."""
+    class Fixed(StudentPlanner):
+        def __init__(self, q):
+            self.q, self.watch, self.plan, self.name = q, False, None, "student"
+
+        def q_values(self, inputs):
+            return self.q
+
+    uavs = (UavSpec(0, 1, (1, 1)),)
+    snap = World(Scenario("q", 0, 8, 8, uavs, max_steps=5)).snapshot()
+    k = len(snap.actions(0))
+    raw = np.linspace(-0.5, 1.5, k).astype(np.float32)
+    raw[:3] = [np.nan, np.inf, -np.inf]
+    values = Fixed(raw[None]).score(snap, 0, {})
+    want = np.clip(np.nan_to_num(raw.astype(np.float64), nan=0.0), 0.0, 1.0) * 100.0
+    assert values.scores == tuple(float(v) for v in want)
+    assert values.scores[:3] == (0.0, 100.0, 0.0)
+    assert all(type(v) is float for v in values.scores)

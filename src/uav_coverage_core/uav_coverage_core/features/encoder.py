@@ -355,5 +355,5 @@ def encode(snap: Snapshot, uav_id: int, claimed: Mapping[int, Cell],
     return Features(spatial=spatial, agents=agents,
                     agent_mask=np.ones(len(agents), dtype=bool), actions=act,
                     action_mask=np.ones(k, dtype=bool), global_ctx=glob,
-                    cells=tuple((int(x), int(y)) for x, y in cells), stay_index=stay,
+                    cells=tuple(zip(c[:, 0].tolist(), c[:, 1].tolist())), stay_index=stay,
                     coverage=coverage)

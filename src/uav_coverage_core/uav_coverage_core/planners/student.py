@@ -218,7 +218,8 @@ class StudentPlanner(Planner):
         if self.watch:
             self.check_reload()
         inputs, cells = self.encode_inputs(snap, uav_id, claimed, self.plan)
-        q = self.q_values(inputs)[0, :len(cells)]
-        scores = np.clip(np.nan_to_num(q.astype(np.float64), nan=0.0), 0.0, 1.0) * Q_SCALE
-        return ActionValues(uav_id, tuple(cells), tuple(float(s) for s in scores),
+        q = self.q_values(inputs)[0, :len(cells)].astype(np.float64)
+        # NaN -> 0, then clipped to [0, 1] (+-inf -> 1 / 0), scaled to [0, 100]
+        scores = np.where(np.isnan(q), 0.0, np.clip(q, 0.0, 1.0)) * Q_SCALE
+        return ActionValues(uav_id, tuple(cells), tuple(scores.tolist()),
                             ("",) * len(cells), self.name)

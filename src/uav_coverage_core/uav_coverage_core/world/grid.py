@@ -49,7 +49,7 @@ def candidate_cells(cell: Cell, radius: int, obstacles: np.ndarray) -> list[Cell
     height, width = obstacles.shape
     rows, cols = footprint_slices(cell, radius, width, height)
     ys, xs = np.nonzero(~obstacles[rows, cols])
-    return [(int(x) + cols.start, int(y) + rows.start) for y, x in zip(ys, xs)]
+    return list(zip((xs + cols.start).tolist(), (ys + rows.start).tolist()))
 
 
 def lower_bound_steps(free_cells: int, threshold: float, radii: list[int]) -> int:

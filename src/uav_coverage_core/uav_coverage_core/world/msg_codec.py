@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .grid import index_cell
 from .snapshot import AgentView, Snapshot
 
 
@@ -36,7 +35,7 @@ def moves_path(x: int, y: int, moves, width: int) -> tuple:
     d = np.asarray(moves, dtype=np.int64).reshape(-1, 2)
     steps = np.concatenate([np.zeros((1, 2), dtype=np.int64), np.cumsum(d, axis=0)])
     cells = steps - steps[-1] + np.array([int(x), int(y)])
-    return tuple((int(cx), int(cy)) for cx, cy in cells)
+    return tuple(zip(cells[:, 0].tolist(), cells[:, 1].tolist()))
 
 
 def pack_grid(grid: np.ndarray) -> np.ndarray:
@@ -101,10 +100,11 @@ def snapshot_from_states(msg) -> Snapshot:
         if packed:
             path = moves_path(a.x, a.y, a.moves, w)
         else:
-            path = tuple(index_cell(int(i), w) for i in a.path) or ((int(a.x), int(a.y)),)
+            idx = np.asarray(a.path, dtype=np.int64)
+            path = tuple(zip((idx % w).tolist(), (idx // w).tolist())) or ((int(a.x), int(a.y)),)
         agents.append(AgentView(int(a.id), (int(a.x), int(a.y)), int(a.radius), path))
     # float32 on the wire: keep the history as the message holds it so both sides agree
-    history = tuple(float(c) for c in np.asarray(msg.coverage_history, dtype=np.float32))
+    history = tuple(np.asarray(msg.coverage_history, dtype=np.float32).tolist())
     return Snapshot(int(msg.step), w, h, float(np.float32(msg.threshold)), obstacles, covered,
                     tuple(agents), history, plan_epoch=int(getattr(msg, "plan_epoch", 0)))
 
