@@ -133,3 +133,73 @@ def test_student_q_mapping_clips_and_zeroes_nan(tmp_path):
     assert values.scores == tuple(float(v) for v in want)
     assert values.scores[:3] == (0.0, 100.0, 0.0)
     assert all(type(v) is float for v in values.scores)
+
+
+class _Msg:
+    def __init__(self, **kw):
+        self.__dict__.update(kw)
+
+
+def _states_msg(world):
+    from uav_coverage_core.world.msg_codec import states_fields
+
+    f = states_fields(world.snapshot())
+    m = _Msg(**{k: v for k, v in f.items() if k != "agents"})
+    m.agents = [_Msg(**a) for a in f["agents"]]
+    return m
+
+
+def _fly_chains(make, prepare: bool, steps: int = 12):
+    """One chain per UAV (strict order), as the policy nodes: every move, value and plan
+    fingerprint, and how often the planner's prepare ran."""
+    from uav_coverage_core.planners.chain import IntentChain
+
+    uavs = (UavSpec(0, 2, (0, 0)), UavSpec(1, 1, (9, 0)), UavSpec(2, 3, (4, 12)),
+            UavSpec(3, 1, (17, 13)))
+    world = World(Scenario("prep", 0, 18, 14, uavs, max_steps=40,
+                           static_obstacles=((6, 6), (7, 6), (8, 6))))
+    chains = {u.id: IntentChain(u.id, make(), deadline_s=5.0, waves=False) for u in uavs}
+    prepared = {u.id: 0 for u in uavs}
+    for uid, c in chains.items():
+        inner = c.planner.prepare
+
+        def spy(snap, u, inner=inner, uid=uid):
+            prepared[uid] += 1
+            assert snap is chains[uid].snap         # the snapshot the decision then uses
+            inner(snap, u)
+        c.planner.prepare = spy
+    out = []
+    for t in range(steps):
+        msg = _states_msg(world)
+        choices = {}
+        for uid in msg.decision_order:
+            ch = chains[uid].on_state(msg, now=float(t))
+            if ch is None and prepare:
+                assert chains[uid].prepare() >= 0.0
+            if ch is not None:
+                choices[uid] = ch
+        for uid in msg.decision_order:        # intents in the order, to everyone
+            ch = choices[uid]
+            for other, c in chains.items():
+                got = c.on_intent(t, uid, ch.decision.cell, 0, now=float(t))
+                if got is not None:
+                    choices[other] = got
+        out.append([(u, ch.decision.cell, ch.decision.values.scores, ch.plan_fingerprint)
+                    for u, ch in sorted(choices.items())])
+        world.apply({u: ch.decision.cell for u, ch in choices.items()})
+    return out, prepared
+
+
+def test_preparing_while_waiting_leaves_every_decision_as_it_was(tmp_path):
+    from uav_coverage_core.planners.expert import ExpertPlanner
+    from uav_coverage_core.planners.student import default_model_path
+
+    makers = [ExpertPlanner]
+    if default_model_path().is_file():
+        makers.append(lambda: StudentPlanner(default_model_path(), watch=False))
+    for make in makers:
+        plain, none = _fly_chains(make, prepare=False)
+        ahead, done = _fly_chains(make, prepare=True)
+        assert ahead == plain
+        # strict chaining: every UAV but the first in the order waits, each step
+        assert sum(none.values()) == 0 and sum(done.values()) == 12 * 3

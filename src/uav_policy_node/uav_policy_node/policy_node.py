@@ -121,6 +121,8 @@ class PolicyNode(Node):
         if self.chain.waiting:
             self.timer.reset()
         self._publish(choice)
+        if self.chain.waiting:        # the claim-free part of the decision while it waits
+            self.chain.prepare()
 
     def _on_intent(self, data: bytes) -> None:
         try:

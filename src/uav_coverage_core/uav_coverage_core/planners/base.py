@@ -85,6 +85,11 @@ class Planner(ABC):
     def score(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> ActionValues:
         """Score every cell of ``snap.actions(uav_id)`` given the earlier UAVs' claims."""
 
+    def prepare(self, snap: Snapshot, uav_id: int) -> None:
+        """Do ahead the part of ``score(snap, uav_id, ...)`` that the earlier UAVs' claims do
+        not change (a chain calls it while it waits for them); ``score`` then gives exactly
+        what it gives without it. Default: nothing."""
+
 
 @dataclass(frozen=True)
 class Decision:

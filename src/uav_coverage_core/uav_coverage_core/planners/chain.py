@@ -157,6 +157,21 @@ class IntentChain:
                 if u in have and u != self.uav_id
                 and (i < k or self.uav_id in wait_list_of(self.order, counts, flat, u))}
 
+    def prepare(self) -> float:
+        """While this UAV waits for the ones ahead: the planner's work that their claims do
+        not change (``Planner.prepare``, e.g. the lane-plan update), so that the decision
+        once their intents are in is shorter and gives the same move. Returns the time it
+        took [ms] (0 when there is nothing to wait for). An error there is left for the
+        decision, which does the same work again and reports it."""
+        if not self.waiting or self.snap is None:
+            return 0.0
+        t0 = time.perf_counter()
+        try:
+            self.planner.prepare(self.snap, self.uav_id)
+        except Exception:  # noqa: BLE001 - the decision raises it in its place
+            pass
+        return (time.perf_counter() - t0) * 1e3
+
     def _decide(self, extra_blocked=()) -> Choice:
         self.waiting = False
         t0 = time.perf_counter()

@@ -229,6 +229,10 @@ class ExpertPlanner(Planner):
         d = nearest_distance(summed_area(goal), xs, ys)
         return np.maximum(0, np.ceil((d - r) / r)).astype(float)
 
+    def prepare(self, snap: Snapshot, uav_id: int) -> None:
+        """The plan checked, advanced or made for ``snap`` (claims do not change it)."""
+        self._prepare(snap)
+
     def plan_costs(self, snap: Snapshot, uav_id: int) -> np.ndarray:
         """``J`` [steps] of each of ``snap.actions(uav_id)`` against the plan (checked or made
         for ``snap`` first); the earlier UAVs' claims do not change it."""

@@ -214,6 +214,11 @@ class StudentPlanner(Planner):
         feeds = {n: inputs[n] for n in INPUT_NAMES}
         return self._session.run([OUTPUT_NAMES[0]], feeds)[0]
 
+    def prepare(self, snap: Snapshot, uav_id: int) -> None:
+        """The lane plan advanced (or made) for ``snap``: the costs do not depend on claims,
+        and the tracker keeps its work for the same snapshot."""
+        self.plan.costs(snap, uav_id)
+
     def score(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> ActionValues:
         if self.watch:
             self.check_reload()
