@@ -53,15 +53,17 @@ class SwarmConfig:
                    max_steps=40, only=only)
 
 
-def scenario_text(n: int, cfg: SwarmConfig) -> str:
-    """A 50x50 mission for ``n`` UAVs started along the left edge, a small building."""
+def scenario_text(n: int, cfg: SwarmConfig, order: str = "id") -> str:
+    """A 50x50 mission for ``n`` UAVs started along the left edge, a small building; the
+    UAVs decide in ``order`` (``world.order``)."""
     gap = max(cfg.side // n, 1)
     uavs = "\n".join(f"  - {{id: {i}, radius: {cfg.radius}, start: [0, {min(i * gap, cfg.side - 1)}]}}"
                      for i in range(n))
     c = cfg.side // 2
     building = ", ".join(f"[{x}, {y}]" for x in range(c - 2, c + 2) for y in range(c - 2, c + 2))
     return (f"name: swarm-{n}\nseed: {cfg.seed}\ngrid: {{width: {cfg.side}, height: {cfg.side}}}\n"
-            f"threshold: 0.99\nmax_steps: {cfg.max_steps}\nobstacles:\n  static: [{building}]\n"
+            f"threshold: 0.99\nmax_steps: {cfg.max_steps}\ndecision_order: {order}\n"
+            f"obstacles:\n  static: [{building}]\n"
             f"uavs:\n{uavs}\n")
 
 
@@ -93,7 +95,7 @@ def _round_stats(bag: Path) -> dict:
 
 
 def fly(n: int, link: Optional[str], chaining: str, discovery: str, out: Path,
-        cfg: SwarmConfig, dds_defaults: bool = False) -> dict:
+        cfg: SwarmConfig, dds_defaults: bool = False, order: str = "id") -> dict:
     """One mission; ``link`` None: over loopback. Its row of the table (without equality)."""
     from ..runner.ros_mission import RosMission, mission_timeout_s
     from ..runner.ros_summary import summary_from_bag
@@ -103,7 +105,7 @@ def fly(n: int, link: Optional[str], chaining: str, discovery: str, out: Path,
 
     out.mkdir(parents=True, exist_ok=True)
     sc_path = out / "scenario.yaml"
-    sc_path.write_text(scenario_text(n, cfg))
+    sc_path.write_text(scenario_text(n, cfg, order))
     scenario = load_scenario(sc_path)
     common = dict(uav_ids=tuple(range(n)), deadline_s=cfg.deadline_s,
                   sim_params={"chaining": chaining})

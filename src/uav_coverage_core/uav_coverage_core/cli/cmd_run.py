@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from ..planners.registry import planner_names
+from ..world.order import ORDER_CHOICES
 from ..runner.mission import (ARRIVAL_TIMEOUT_S, MissionInputError,  # noqa: F401 (re-exported)
                               load_mission_scenario, report_line, teacher_line)
 from ..hosts.cli import HOSTS_HELP, add_host_arguments, check_host_arguments
@@ -131,6 +132,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="with --ros: the policy nodes also publish every candidate's value "
                              "(/swarm/intent_values) so the bag can train a student; off, the "
                              "drones' intents carry only their cell (less radio)")
+    parser.add_argument("--decision-order", choices=ORDER_CHOICES, default=None,
+                        help="who decides first each step (overrides the scenario's "
+                             "decision_order): id, ascending ids (the default); waves, UAVs "
+                             "coloured so that those that interact decide in different "
+                             "waves (fewer sequential radio hops a round over --ros)")
+    parser.add_argument("--chaining", choices=("strict", "waves"), default=None,
+                        help="--ros: strict, every UAV waits for the intents of all before "
+                             "it; waves (the default but for --policy llm), only for those "
+                             "whose claims can change its decision: the same moves")
     llm = parser.add_argument_group("the live teacher (--policy llm)")
     llm.add_argument("--llm-backend", choices=TEACHER_BACKENDS, default=None,
                      help="who teaches: gemini (default), openai (an OpenAI-compatible "
@@ -171,10 +181,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def load(args: argparse.Namespace):
-    """The scenario of ``args.scenario`` with the --seed and --max-steps overrides applied
-    (``runner.mission.load_mission_scenario``); CliError naming the file or the field."""
+    """The scenario of ``args.scenario`` with the --seed, --max-steps and --decision-order
+    overrides applied (``runner.mission.load_mission_scenario``); CliError naming the file or
+    the field."""
     try:
-        return load_mission_scenario(args.scenario, args.seed, args.max_steps)
+        return load_mission_scenario(args.scenario, args.seed, args.max_steps,
+                                     getattr(args, "decision_order", None))
     except MissionInputError as e:
         raise CliError(str(e)) from None
 
@@ -311,6 +323,11 @@ def handle(args: argparse.Namespace) -> int:
     run_checks.check_student(args.policy)   # before any folder or process
     if getattr(args, "intent_deadline", None) is not None and not args.ros:
         raise CliError("--intent-deadline is for --ros runs (the simulator's round deadline)")
+    if getattr(args, "chaining", None) is not None and not args.ros:
+        raise CliError("--chaining is for --ros runs (headless, the UAVs decide in order)")
+    if getattr(args, "chaining", None) == "waves" and args.policy == LLM_POLICY:
+        raise CliError("--chaining waves: the live teacher's prompt lists every move chosen "
+                       "before it, so --policy llm needs strict chaining (drop the flag)")
     if args.ros:
         run_checks.check_domain_env()
         run_checks.check_ros_limits(scenario, args.policy, bool(args.mavlink))

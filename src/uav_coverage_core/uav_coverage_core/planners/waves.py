@@ -60,6 +60,7 @@ from typing import Iterable, Mapping
 import numpy as np
 
 from ..world.grid import Cell
+from ..world.order import interact_reach
 from ..world.snapshot import Snapshot
 from .base import Decision, Planner, decide_one
 from .greedy import nearest_distance, summed_area
@@ -82,8 +83,9 @@ def rule_for(backends: Iterable[str]) -> str:
 
 def local_reach(r_i: int, r_j: int) -> int:
     """The Chebyshev distance [cells] up to which a claim of a UAV of radius ``r_j`` can change
-    the decision inputs of a UAV of radius ``r_i`` under the local rule (module docstring)."""
-    return 2 * (int(r_i) + int(r_j)) + 1
+    the decision inputs of a UAV of radius ``r_i`` under the local rule (module docstring);
+    the world's ``waves`` decision order colours UAVs by the same distance."""
+    return interact_reach(r_i, r_j)
 
 
 def _box_union(shape: tuple[int, int], cells: list[Cell], radii: list[int]) -> np.ndarray:

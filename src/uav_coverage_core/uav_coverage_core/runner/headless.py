@@ -252,6 +252,7 @@ def summary(result: MissionResult) -> dict:
         "threshold": float(sc.threshold),
         "max_steps": sc.max_steps,
         "on_failure": sc.on_failure,
+        **({} if sc.decision_order == "id" else {"decision_order": sc.decision_order}),
         "steps": steps,
         "reached": steps is not None,
         "steps_run": world.step,

@@ -17,9 +17,10 @@ class MissionInputError(ValueError):
     """A scenario the mission cannot be flown with; the message says what to fix."""
 
 
-def load_mission_scenario(path, seed: Optional[int] = None, max_steps: Optional[int] = None):
-    """The scenario of file ``path`` with the ``seed`` / ``max_steps`` overrides applied (None:
-    the file's); MissionInputError naming the file or the field."""
+def load_mission_scenario(path, seed: Optional[int] = None, max_steps: Optional[int] = None,
+                          decision_order: Optional[str] = None):
+    """The scenario of file ``path`` with the ``seed`` / ``max_steps`` / ``decision_order``
+    overrides applied (None: the file's); MissionInputError naming the file or the field."""
     path = Path(path)
     if path.is_dir():
         raise MissionInputError(f"--scenario {path} is a directory: give a scenario YAML file, "
@@ -40,14 +41,17 @@ def load_mission_scenario(path, seed: Optional[int] = None, max_steps: Optional[
         changes["seed"] = seed
     if max_steps is not None:
         changes["max_steps"] = max_steps
+    if decision_order is not None:
+        changes["decision_order"] = decision_order
     return dataclasses.replace(scenario, **changes) if changes else scenario
 
 
 def load(args):
     """``load_mission_scenario`` of parsed ``run`` arguments (``scenario``, ``seed``,
-    ``max_steps``)."""
+    ``max_steps``, ``decision_order``)."""
     return load_mission_scenario(args.scenario, getattr(args, "seed", None),
-                                 getattr(args, "max_steps", None))
+                                 getattr(args, "max_steps", None),
+                                 getattr(args, "decision_order", None))
 
 
 def teacher_line(t: dict) -> str:

@@ -50,8 +50,10 @@ def mission_of(args, flown: Path, out: Path, ids: tuple[int, ...]) -> RosMission
                      bridge_linger_s=float(getattr(args, "mavlink_linger", None) or 0.0))
         if getattr(args, "wait_for_arrival", None):
             from .mission import ARRIVAL_TIMEOUT_S
-            extra["sim_params"] = {"wait_for_arrival": True,
-                                   "arrival_timeout_s": ARRIVAL_TIMEOUT_S}
+            extra.setdefault("sim_params", {}).update(wait_for_arrival=True,
+                                                      arrival_timeout_s=ARRIVAL_TIMEOUT_S)
+    if getattr(args, "chaining", None):      # run --chaining strict|waves
+        extra.setdefault("sim_params", {})["chaining"] = str(args.chaining)
     return RosMission(flown, out, policy=args.policy, uav_ids=ids,
                       record_values=bool(getattr(args, "record_values", False)), **extra)
 

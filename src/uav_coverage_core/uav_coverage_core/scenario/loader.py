@@ -5,7 +5,8 @@ The format is ``scenarios/example.yaml`` (the issue's example): ``name``, ``seed
 ``obstacles: {static: [[x, y], ...], dynamic: {count, move_prob, appear_rate, lifetime}}``,
 ``uavs: [{id, radius, start}]`` (no start: a free cell drawn from the seed) and
 ``events: [{step, fail: id} | {step, join: {id, radius, start}}]``, ``min_separation``
-[cells] (the closest two UAVs may pass in the air, ``world.separation``; default 1). Cells are ``[x, y]`` with
+[cells] (the closest two UAVs may pass in the air, ``world.separation``; default 1) and
+``decision_order`` (``id``, the default, or ``waves``: ``world.order``). Cells are ``[x, y]`` with
 ``0 <= x < width``, ``0 <= y < height``; steps are world steps.
 
 Required: ``grid`` and ``uavs``. Missing optional fields take the dataclass defaults of
@@ -22,16 +23,18 @@ from typing import Any, Optional, Union
 
 import yaml
 
+from ..world.order import ORDER_CHOICES
 from ..world.separation import DEFAULT_MIN_SEPARATION, MAX_MIN_SEPARATION
+from .errors import MAX_LISTED, ScenarioError  # noqa: F401  (re-exported)
 from .model import ON_FAILURE_CHOICES, Cell, DynamicObstacles, Event, Scenario, UavSpec
+from .strict_yaml import StrictLoader
 
 MAX_SIDE = 500      # [cells] largest grid width / height
 MAX_RADIUS = 10     # [cells] largest Chebyshev coverage radius
 MAX_UAV_ID = 2**31 - 1   # largest UAV id: the policy node's uav_id parameter range (int32)
-MAX_LISTED = 20     # problems a ScenarioError message lists; the rest are counted
 
 TOP_KEYS = ("name", "seed", "grid", "threshold", "max_steps", "on_failure", "obstacles", "uavs",
-            "events", "min_separation")
+            "events", "min_separation", "decision_order")
 GRID_KEYS = ("width", "height")
 OBSTACLE_KEYS = ("static", "dynamic")
 DYNAMIC_KEYS = ("count", "move_prob", "appear_rate", "lifetime")
@@ -39,49 +42,6 @@ UAV_KEYS = ("id", "radius", "start")
 EVENT_KEYS = ("step", "fail", "join")
 
 _BAD = object()     # a value that failed its check (its error is already recorded)
-
-
-class ScenarioError(ValueError):
-    """A scenario that cannot be used. ``problems`` lists ``(field_path, reason)``; the message
-    names the source (file path or ``<dict>``) and every problem."""
-
-    def __init__(self, source: str, problems: list[tuple[str, str]]):
-        self.source = source
-        self.problems = list(problems)
-        lines = [f"{path or '(top level)'}: {reason}" for path, reason in self.problems[:MAX_LISTED]]
-        if len(self.problems) > MAX_LISTED:
-            lines.append(f"... and {len(self.problems) - MAX_LISTED} more")
-        if len(self.problems) == 1:
-            msg = f"scenario {source}: {lines[0]}"
-        else:
-            msg = (f"scenario {source}: {len(self.problems)} problems:\n"
-                   + "\n".join(f"  - {ln}" for ln in lines))
-        super().__init__(msg)
-
-
-# ------------------------------------------------------------------ YAML reading
-class _StrictLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that rejects a key given twice in one mapping."""
-
-
-def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False):
-    loader.flatten_mapping(node)
-    first: dict = {}
-    for key_node, _ in node.value:
-        key = loader.construct_object(key_node, deep=True)
-        try:
-            seen = key in first
-        except TypeError:       # an unhashable key: SafeLoader reports it below
-            continue
-        if seen:
-            raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key {key!r} (first given on line {first[key] + 1})",
-                key_node.start_mark)
-        first[key] = key_node.start_mark.line
-    return loader.construct_mapping(node, deep=deep)
-
-
-_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
 
 
 def load_scenario(path: Union[str, Path]) -> Scenario:
@@ -95,7 +55,7 @@ def load_scenario(path: Union[str, Path]) -> Scenario:
     except UnicodeDecodeError as e:
         raise ScenarioError(source, [("", f"not UTF-8 text ({e.reason})")]) from None
     try:
-        data = yaml.load(text, Loader=_StrictLoader)  # a SafeLoader: plain data only
+        data = yaml.load(text, Loader=StrictLoader)  # a SafeLoader: plain data only
     except yaml.YAMLError as e:
         where = ""
         mark = getattr(e, "problem_mark", None)
@@ -239,6 +199,10 @@ class _Checker:
         max_steps = self.integer(top.get("max_steps", 300), "max_steps", 1)
         min_sep = self.number(top.get("min_separation", DEFAULT_MIN_SEPARATION), "min_separation",
                               0.0, MAX_MIN_SEPARATION)
+        order = top.get("decision_order", "id")
+        if order not in ORDER_CHOICES:
+            order = self.bad("decision_order", f"must be one of {', '.join(ORDER_CHOICES)}, "
+                                               f"got {_got(order)}")
         on_failure = top.get("on_failure", "lose_coverage")
         if on_failure not in ON_FAILURE_CHOICES:
             on_failure = self.bad("on_failure", f"must be one of {', '.join(ON_FAILURE_CHOICES)}, "
@@ -261,13 +225,13 @@ class _Checker:
         if width is not _BAD and height is not _BAD and static is not _BAD:
             self.room(width, height, static, dynamic, uavs, events)
         parts = (name, seed, threshold, max_steps, on_failure, width, height, static, dynamic,
-                 uavs, events, min_sep)
+                 uavs, events, min_sep, order)
         if any(p is _BAD for p in parts) or self.problems:
             return None
         return Scenario(name=name, seed=seed, width=width, height=height, uavs=uavs,
                         threshold=threshold, max_steps=max_steps, on_failure=on_failure,
                         static_obstacles=static, dynamic=dynamic, events=events,
-                        min_separation=min_sep)
+                        min_separation=min_sep, decision_order=order)
 
     def obstacles(self, v: Any, width, height):
         """``(static cells tuple, DynamicObstacles)``; either may be _BAD."""

@@ -69,6 +69,7 @@ class Scenario:
     dynamic: DynamicObstacles = field(default_factory=DynamicObstacles)
     events: tuple[Event, ...] = ()
     min_separation: float = 1.0      # [cells] closest two UAVs may pass in the air (world.separation)
+    decision_order: str = "id"       # who decides first each step: "id" | "waves" (world.order)
 
     def to_dict(self) -> dict:
         """The scenario as the YAML mapping that ``scenario.loader`` reads back."""
@@ -103,4 +104,5 @@ class Scenario:
             "uavs": [uav(u) for u in self.uavs],
             "events": events,
             "min_separation": self.min_separation,
+            **({} if self.decision_order == "id" else {"decision_order": self.decision_order}),
         }

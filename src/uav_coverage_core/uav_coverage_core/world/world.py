@@ -16,6 +16,7 @@ import numpy as np
 from ..scenario.model import Scenario, UavSpec
 from .grid import Cell, candidate_cells, in_grid, lower_bound_steps
 from .obstacles import DynamicObstacleField
+from .order import decision_order as order_by_rule
 from .separation import pair_conflicts
 from .snapshot import AgentView, Snapshot
 
@@ -106,8 +107,12 @@ class World:
         return sorted(i for i, u in self.uavs.items() if u.alive)
 
     def decision_order(self) -> list[int]:
-        """The order the UAVs decide in at this step: alive UAVs by ascending id."""
-        return self.alive_ids()
+        """The order the alive UAVs decide in at this step (the scenario's ``decision_order``,
+        ``world.order``: by ascending id, or coloured into few decision waves)."""
+        if self.scenario.decision_order == "id":
+            return self.alive_ids()
+        return order_by_rule(self.scenario.decision_order,
+                             [(i, self.uavs[i].cell, self.uavs[i].radius) for i in self.alive_ids()])
 
     def positions(self) -> dict[int, Cell]:
         return {i: self.uavs[i].cell for i in self.alive_ids()}
