@@ -50,13 +50,19 @@ def test_perimeter_delta_matches_a_brute_force_count():
             assert d == _boundary(cut) - base, (trial, x, y, r)
 
 
-def test_plan_steps_feature_is_scaled_clipped_and_checked():
+def test_plan_steps_feature_is_scaled_shifted_far_off_the_plan_clipped_and_checked():
     world = World(Scenario("p", 1, 12, 10, (UavSpec(0, 1), UavSpec(1, 2))))
     snap = snapshot_roundtrip(world.snapshot())
     k = len(snap.actions(0))
     steps = np.arange(k, dtype=float)
     f = encode(snap, 0, {}, steps)
     np.testing.assert_allclose(f.actions[:, A["plan_steps"]], np.minimum(steps / 10, 1))
+    near = encode(snap, 0, {}, steps + 9).actions[:, A["plan_steps"]]      # cheapest 9: as is
+    np.testing.assert_allclose(near, np.minimum((steps + 9) / 10, 1), rtol=1e-6)
+    # far off the plan (version 2 read 1.0 for every candidate): the cheapest reads 0.1 (not
+    # 0, the plan's waypoint) and the others their steps beyond it, clipped at 10
+    far = encode(snap, 0, {}, np.where(steps < 3, 14.0 + steps, 40.0)).actions[:, A["plan_steps"]]
+    np.testing.assert_allclose(far, np.where(steps < 3, 0.1 + steps / 10, 1.0), rtol=1e-6)
     assert encode(snap, 0, {}).actions[:, A["plan_steps"]].sum() == 0
     with pytest.raises(ValueError, match="plan_steps has shape"):
         encode(snap, 0, {}, steps[:-1])
