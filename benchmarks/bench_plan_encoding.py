@@ -6,9 +6,10 @@ it saturates at 1.0 for every candidate once the UAV is 10 steps or more off its
 a UAV far from its goal then reads 0, "on the plan", and two Table III missions stalled).
 ``sN``: ``clip((J - max(min J - N, 0)) / 10, 0, 1)``: v2 while the cheapest candidate is at
 most N steps off the plan, else shifted so that it reads N / 10 (never all 1.0; the
-candidates of one UAV spread over at most 3 steps). ``v3`` is ``s1``, feature version 3 of
-``features.encoder`` (s6 and s2 were tried and flew worse on the general suite). The column
-is written here from the tracker's costs, so every encoding is flown whatever
+candidates of one UAV spread over at most 3 steps). ``tN``: as ``s1`` once the cheapest
+candidate is N or more steps off, else v2. ``v3`` is ``t10``, feature version 3 of
+``features.encoder`` (only the decisions v2 saw no plan in change; models/README.md has the
+figures of each). The column is written here from the tracker's costs, so every encoding is flown whatever
 ``FEATURE_VERSION`` the encoder is at; the model is loaded from a temporary copy stamped with the encoder's version
 (the weights are untouched).
 
@@ -42,7 +43,7 @@ import numpy as np
 
 PLAN_COL = 8          # ACTION_NAMES.index("plan_steps")
 PLAN_NORM = 10.0      # [steps]
-PLAN_SHIFT_FROM = 1.0  # [steps] v3 (= s1, the encoder's version 3)
+V3 = "t10"            # the encoder's feature version 3
 ENCODINGS = ("v2", "rel", "v3")
 BASELINES = ("teacher", "greedy")     # flown beside the student: every ratio from one code
 _MODEL = None         # per worker: the stamped model path
@@ -51,14 +52,13 @@ _MODEL = None         # per worker: the stamped model path
 def plan_column(steps: np.ndarray, encoding: str) -> np.ndarray:
     """The ``plan_steps`` column of one decision under ``encoding`` from the costs [steps]."""
     steps = np.asarray(steps, dtype=np.float64)
+    encoding = V3 if encoding == "v3" else encoding
     if encoding == "rel" and len(steps):
         steps = steps - steps.min()
     if encoding.startswith("t") and len(steps) and steps.min() >= float(encoding[1:]):
         steps = steps - (steps.min() - 1.0)               # tN: as s1 once min J >= N only
     if encoding.startswith("s") and len(steps):          # sN: shifted from N steps
         steps = steps - max(steps.min() - float(encoding[1:]), 0.0)
-    if encoding == "v3" and len(steps):
-        steps = steps - max(steps.min() - PLAN_SHIFT_FROM, 0.0)
     return np.clip(steps / PLAN_NORM, 0.0, 1.0)
 
 
