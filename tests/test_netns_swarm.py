@@ -11,6 +11,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -84,6 +85,7 @@ def test_faults_over_lossy_links_reach_tau_with_nothing_left(tmp_path):
     assert not [t for t in disagree if int(t) >= back[0]], disagree   # 0 after recovery
     assert "fault: partition uav2" in p.stderr
     assert data["ros"]["hosts"]["dds_profile"].endswith("fastdds_radio.xml")   # lossy: resend fast
+    assert "heartbeatPeriod" in Path(data["ros"]["hosts"]["dds_profile"]).read_text()
     assert leftovers(manifest(out)) == []
 
 
@@ -106,7 +108,8 @@ def test_no_fault_no_loss_flies_the_loopback_trajectory(tmp_path):
     assert a["trajectories"] == b["trajectories"] and a["steps"] == b["steps"]
     assert not a["ros"]["missing"]
     assert a["ros"]["hosts"]["namespaces"]["uav3"].endswith("-uav3")
-    assert a["ros"]["hosts"]["dds_profile"] == ""          # no loss: Fast DDS's own timings
+    profile = Path(a["ros"]["hosts"]["dds_profile"]).read_text()   # no loss: participants
+    assert "<leaseAnnouncement>" in profile and "heartbeatPeriod" not in profile   # announce less
     assert leftovers(manifest(tmp_path / "netns")) == []
 
 

@@ -11,8 +11,10 @@
 from __future__ import annotations
 
 import dataclasses
+from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
 from uav_coverage_core.planners.base import decide_team
 from uav_coverage_core.planners.expert import ExpertPlanner
@@ -20,7 +22,7 @@ from uav_coverage_core.planners.greedy import GreedyPlanner
 from uav_coverage_core.planners.plan_tracker import PlanTracker, disagreements, plan_fingerprint
 from uav_coverage_core.scenario.generator import random_scenario
 from uav_coverage_core.scenario.table3 import TABLE3
-from uav_coverage_core.world.msg_codec import snapshot_roundtrip
+from uav_coverage_core.world.msg_codec import snapshot_from_states, snapshot_roundtrip, states_fields
 from uav_coverage_core.world.world import World
 
 
@@ -74,16 +76,31 @@ def test_a_restarted_tracker_agrees_again_after_the_epoch_moves():
 
 
 def test_packed_states_rebuild_the_same_snapshot():
+    """Unpacked, packed and packed + deflated states rebuild one snapshot; deflated is the
+    smallest once the grids have structure; a stream that does not inflate is a ValueError."""
     for seed in range(4):
         world, greedy = World(random_scenario(seed, static=True, dynamic=True, fail=True,
                                               join=True)), GreedyPlanner()
         while not world.done:
             snap = world.snapshot()
             a, b = snapshot_roundtrip(snap), snapshot_roundtrip(snap, packed=True)
-            assert a.agents == b.agents and a.coverage_history == b.coverage_history
-            np.testing.assert_array_equal(a.obstacles, b.obstacles)
-            np.testing.assert_array_equal(a.covered, b.covered)
+            c = snapshot_roundtrip(snap, packed=True, compressed=True)
+            for other in (b, c):
+                assert a.agents == other.agents and a.coverage_history == other.coverage_history
+                np.testing.assert_array_equal(a.obstacles, other.obstacles)
+                np.testing.assert_array_equal(a.covered, other.covered)
             world.apply({u: d.cell for u, d in decide_team(greedy, a).items()})
+    size = {}
+    for mode in ("packed", "compressed"):
+        f = states_fields(snap, packed=True, compressed=mode == "compressed")
+        size[mode] = (len(f["obstacles"]) + len(f["covered"])
+                      + sum(len(a["moves"]) for a in f["agents"]))
+    assert size["compressed"] < 0.6 * size["packed"], size
+    bad = states_fields(snap, packed=True, compressed=True)
+    bad["covered"] = np.frombuffer(b"\xff\xff\x00\x13", np.uint8)
+    with pytest.raises(ValueError, match="does not inflate"):
+        snapshot_from_states(SimpleNamespace(**{**bad, "agents": [
+            SimpleNamespace(**a) for a in bad["agents"]]}))
 
 
 def test_disagreements_count_the_plans_off_the_most_common():

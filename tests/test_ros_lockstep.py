@@ -199,6 +199,20 @@ def test_chain_drops_a_state_older_than_one_it_has():
     assert c.on_state(old, now=0.3) is not None and c.step == old.step
 
 
+def test_chain_refuses_a_state_that_does_not_decode():
+    """A deflated grid that does not inflate: ValueError, and the chain keeps what it had (the
+    policy node logs it and this UAV stays the round)."""
+    w = world3()
+    c = IntentChain(0, GreedyPlanner(), deadline_s=0.5)
+    good = states_msg(w)
+    assert c.on_state(good, now=0.0) is not None
+    bad = states_msg(w)
+    bad.step, bad.packed, bad.compressed, bad.covered = good.step + 1, True, True, b"\xff\x13"
+    with pytest.raises(ValueError, match="does not inflate"):
+        c.on_state(bad, now=0.1)
+    assert c.step == good.step and not c.waiting
+
+
 # -------------------------------------------------------------- the raw Intent reader
 def test_read_intent_matches_rclpy_serialization():
     ser = pytest.importorskip("rclpy.serialization")

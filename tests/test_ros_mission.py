@@ -148,7 +148,10 @@ def test_bag_holds_every_step_states_and_intents(flown):
     # the radio format: chain intents without values, packed states with wait lists
     assert all(len(m.values) == 0 for t, m in raw if t == "/swarm/intents")
     states = [m for t, m in raw if t == "/swarm/state"]
-    assert all(m.packed and len(m.covered) == (12 * 12 + 7) // 8 for m in states)
+    # packed and deflated: the covered grid inflates to one bit per cell
+    from uav_coverage_core.world.msg_codec import inflate
+    assert all(m.packed and m.compressed for m in states)
+    assert all(len(inflate(m.covered)) == (12 * 12 + 7) // 8 for m in states)
     assert all(len(m.wait_count) == len(m.decision_order) for m in states)
     assert counts["/occupancy"] >= 1 and counts["/coverage"] == len(steps)
     assert counts["/swarm/markers"] >= 1

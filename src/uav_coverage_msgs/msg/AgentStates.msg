@@ -12,6 +12,7 @@ uint8[] obstacles        # [row-major y*width+x] 1 where an obstacle is at this 
 uint8[] covered          # [row-major y*width+x] 1 where the cell has been covered, else 0 (packed: one bit per cell, little bit order)
 float32[] coverage_history  # [fraction 0..1] C(0..step)
 bool packed              # [-] true: the grids hold one bit per cell (ceil(W*H/8) bytes) and each agent's path is sent as moves
+bool compressed          # [-] packed states only: obstacles, covered and every agent's moves hold raw DEFLATE streams (RFC 1951) of those bytes
 uint32 plan_epoch        # [step] every onboard lane plan is made anew from this step's state (0: the start); moved when the plans disagreed
 uint32[] wait_count      # [-] decision waves: per UAV of decision_order, how many intents it waits for; empty: strict chaining (every UAV before it)
 uint32[] wait_for        # [UAV id] those UAVs, the lists of the decision_order's UAVs one after another

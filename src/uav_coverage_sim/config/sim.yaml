@@ -25,3 +25,4 @@
     chaining: waves           # [-] strict | waves: wait only for the UAVs that can interact
     wave_rule: greedy         # [-] greedy (any policy-node backend) | local (expert, onnx, random)
     pack_state: true          # [-] /swarm/state with bit grids and paths as moves
+    compress_state: true      # [-] and those deflated (RFC 1951): a third of the bytes

@@ -38,16 +38,18 @@ def header(stamp: Time) -> Header:
 
 
 def agent_states(world: World, stamp: Time, deciding: bool = True, packed: bool = True,
-                 waits=None, plan_epoch: int = 0, snap=None) -> AgentStates:
+                 waits=None, plan_epoch: int = 0, snap=None,
+                 compressed: bool = False) -> AgentStates:
     """The swarm at ``world.step``. ``deciding=False`` (the mission is over) sends an empty
     ``decision_order``: nobody decides at a final step. ``packed``: bit grids and paths as
-    moves (``msg_codec``); ``waits``: the decision waves' wait lists ({uav: earlier uavs}; None:
+    moves (``msg_codec``), ``compressed`` those deflated; ``waits``: the decision waves' wait lists ({uav: earlier uavs}; None:
     strict chaining, no lists); ``plan_epoch`` [step]; ``snap``: the world's snapshot if made."""
     dead = [{"id": u.id, "x": u.cell[0], "y": u.cell[1], "radius": u.radius, "alive": False,
              "path": [cell_index(c, world.width) for c in u.path]}
             for u in world.uavs.values() if not u.alive]
     snap = world.snapshot() if snap is None else snap
-    fields = states_fields(dataclasses.replace(snap, plan_epoch=int(plan_epoch)), dead, packed)
+    fields = states_fields(dataclasses.replace(snap, plan_epoch=int(plan_epoch)), dead, packed,
+                           compressed)
     msg = AgentStates()
     msg.header = header(stamp)
     msg.step = int(fields["step"])
@@ -67,6 +69,7 @@ def agent_states(world: World, stamp: Time, deciding: bool = True, packed: bool 
     msg.covered = array("B", np.ascontiguousarray(fields["covered"], np.uint8).tobytes())
     msg.coverage_history = array("f", np.asarray(fields["coverage_history"], np.float32).tobytes())
     msg.packed = bool(fields["packed"])
+    msg.compressed = bool(fields["compressed"])
     msg.plan_epoch = int(fields["plan_epoch"])
     if waits is not None and deciding:
         counts, flat = flatten(fields["decision_order"], waits)

@@ -26,7 +26,8 @@ backend, ``local`` for expert, student and random only), so UAVs far apart decid
 with the same result. Each intent carries the fingerprint of the sender's onboard lane plan;
 the status counts those of a round that are not the most common one (``plan_disagreements``)
 and, when any are, the next state moves ``plan_epoch`` so every node plans anew from it.
-The state goes out packed (``pack_state``: bit grids, paths as moves) and latched.
+The state goes out packed (``pack_state``: bit grids, paths as moves), deflated
+(``compress_state``) and latched.
 """
 from __future__ import annotations
 
@@ -168,7 +169,8 @@ class SimNode(Node):
                  if self.p["chaining"] == "waves" and not done else None)
         self.state_pub.publish(messages.agent_states(w, stamp, deciding=not done,
                                                      packed=self.p["pack_state"], waits=waits,
-                                                     plan_epoch=self.plan_epoch, snap=snap))
+                                                     plan_epoch=self.plan_epoch, snap=snap,
+                                                     compressed=self.p["compress_state"]))
         now = time.perf_counter()
         if self.last_state_t is not None:
             self.round_time_ms = (now - self.last_state_t) * 1e3

@@ -61,6 +61,8 @@ PARAMS = (
           choices=RULES),
     Param("pack_state", True, "-", "send /swarm/state with bit grids and paths as moves "
           "(false: a byte per cell and index paths, as older versions)"),
+    Param("compress_state", True, "-", "with pack_state: the bit grids and the moves go out "
+          "deflated (a third of the bytes on the radio); false: as they are"),
 )
 
 

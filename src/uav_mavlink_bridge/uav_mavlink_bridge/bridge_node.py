@@ -37,7 +37,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profi
 from std_msgs.msg import Bool, Int32
 from uav_coverage_msgs.msg import AgentStates
 from uav_coverage_msgs.srv import FailUav
-from uav_coverage_core.world.msg_codec import moves_path
+from uav_coverage_core.world.msg_codec import agent_moves, moves_path
 from uav_coverage_ros.params import Param, ParamError, declare_all
 from uav_coverage_ros.run import run_node
 
@@ -114,7 +114,7 @@ def state_path(msg: AgentStates, me, width: int) -> tuple:
     if me is None:
         return ()
     if getattr(msg, "packed", False):
-        return moves_path(me.x, me.y, me.moves, width)
+        return moves_path(me.x, me.y, agent_moves(msg, me), width)
     return tuple((int(i) % width, int(i) // width) for i in me.path)
 
 

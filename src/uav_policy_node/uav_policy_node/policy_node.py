@@ -117,7 +117,12 @@ class PolicyNode(Node):
 
     def _on_state(self, msg: AgentStates) -> None:
         self.watchdog.on_state(msg)
-        choice = self.chain.on_state(msg)
+        try:
+            choice = self.chain.on_state(msg)
+        except ValueError as e:     # a state that does not decode: this UAV stays this round
+            self.get_logger().error(f"/swarm/state step {msg.step}: {e}; not deciding on it",
+                                    throttle_duration_sec=5.0)
+            return
         if self.chain.waiting:
             self.timer.reset()
         self._publish(choice)

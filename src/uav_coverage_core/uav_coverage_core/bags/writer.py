@@ -254,7 +254,8 @@ class MissionBagWriter:
             obstacles=np.ascontiguousarray(f["obstacles"], dtype=np.uint8),
             covered=np.ascontiguousarray(f["covered"], dtype=np.uint8),
             coverage_history=np.asarray(f["coverage_history"], dtype=np.float32),
-            packed=False, plan_epoch=int(f["plan_epoch"]), wait_count=none, wait_for=none)
+            packed=False, compressed=False, plan_epoch=int(f["plan_epoch"]), wait_count=none,
+            wait_for=none)
         return self.write(STATE_TOPIC, STATES_TYPE, msg, t)
 
     def write_intent(self, step: int, values: ActionValues, cell: Cell, *, attempt: int = 0,

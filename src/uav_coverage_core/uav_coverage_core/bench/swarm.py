@@ -135,7 +135,8 @@ def fly(n: int, link: Optional[str], chaining: str, discovery: str, out: Path,
     data = summary_from_bag(mission.bag_dir, scenario, "greedy", wall_s=wall)
     row = {"drones": n, "link": "loopback" if link is None else link or "0ms",
            "chaining": chaining, "discovery": "localhost" if link is None else discovery,
-           "dds": "defaults" if link is None or mission.dds_profile is None else "radio",
+           "dds": ("defaults" if link is None or mission.dds_profile is None
+                   else "radio" if mission.dds_heartbeats else "announce"),
            "steps": data["steps"], "steps_run": data["steps_run"],
            "violations": sum(data["violations"].values()), "wall_s": round(wall, 2),
            "first_round_s": round(marks.get("first_t", t0) - t0, 2), **_round_stats(mission.bag_dir),

@@ -15,9 +15,10 @@ joined only by a user-space radio medium (a TAP device per namespace) with --lin
 delay=20ms,jitter=5ms,loss=5%,rate=2mbit (any subset; per frame: delay uniformly in delay
 +- jitter, loss per receiver, rate of each sender's radio). DDS uses its default simple
 discovery over the radio (ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET, UDPv4 only); --dds radio
-gives Fast DDS a profile that resends lost frames within a round (heartbeats at twice the
-link delay; auto, the default: only on a lossy link or with a partition fault; defaults:
-never; a FASTRTPS_DEFAULT_PROFILES_FILE of yours is used instead). Needs root;
+gives Fast DDS a profile that announces participants every 8 s instead of 3 s and resends
+lost frames within a round (heartbeats at twice the link delay); auto, the default: the
+announcements always, the heartbeats only on a lossy link or with a partition fault;
+defaults: Fast DDS's own; a FASTRTPS_DEFAULT_PROFILES_FILE of yours is used instead. Needs root;
 everything it makes (namespaces, TAPs, processes) is removed at the end, also on Ctrl-C.
 --fault ACTION[:HOST]@WHEN[+DURATION] (repeatable, items comma-separated): kill:uavN,
 restart:uavN, partition:HOST, heal:HOST, kill-sim; WHEN stepK or Ts (after the first round);
@@ -44,10 +45,11 @@ def add_host_arguments(parser: argparse.ArgumentParser) -> None:
                    help="DDS discovery through a Fast DDS discovery server on the ground "
                         "(default: simple discovery over multicast)")
     g.add_argument("--dds", choices=("auto", "radio", "defaults"), default=None,
-                   help="Fast DDS timings: radio (heartbeats at twice the link delay, so a "
-                        "lost frame is resent within a round; costs bytes), defaults (Fast "
-                        "DDS's own: 3 s), auto (radio on a lossy link or with a partition "
-                        "fault; the default)")
+                   help="Fast DDS timings: radio (participants announced every 8 s, "
+                        "heartbeats at twice the link delay so that a lost frame is resent "
+                        "within a round; costs bytes), defaults (Fast DDS's own: both 3 s), "
+                        "auto (the 8 s announcements; the heartbeats on a lossy link or with "
+                        "a partition fault; the default)")
     g.add_argument("--fault", metavar="SPEC", action="append", default=None,
                    help="a scripted fault, e.g. kill:uav1@step5,restart@step8, "
                         "partition:uav2@step4+2s, kill-sim@step6 (repeatable; see below)")

@@ -48,6 +48,7 @@ class NetnsMission(RosMission):
     discovery_server: bool = False
     dds: str = "auto"                # radio | defaults | auto (``hosts.dds.wants_profile``)
     dds_profile: Optional[Path] = None
+    dds_heartbeats: bool = False     # the profile has the radio heartbeats (``hosts.dds``)
     faults: list = field(default_factory=list)      # [faults.Fault]
     say: object = None
     hosts: Optional[Hosts] = None
@@ -85,9 +86,10 @@ class NetnsMission(RosMission):
         self.hosts = Hosts(self.host_names(), self.link, workdir=self.out_dir / "hosts",
                            env=base)
         self.hosts.up()
-        from .dds import wants_profile, write_profile
+        from .dds import heartbeats, wants_profile, write_profile
         if wants_profile(self.dds, self.link, self.faults):
-            self.dds_profile = write_profile(self.hosts.workdir, self.link)
+            self.dds_heartbeats = heartbeats(self.dds, self.link, self.faults)
+            self.dds_profile = write_profile(self.hosts.workdir, self.link, self.dds_heartbeats)
         say = self.say or (lambda text: print(text, file=sys.stderr))
         self.script = FaultScript(list(self.faults), say=say)
         if self.domain is None:

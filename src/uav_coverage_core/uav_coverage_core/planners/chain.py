@@ -75,7 +75,8 @@ class IntentChain:
             self.msg, self.step, self._snap = None, None, None   # not flying, or mission over
             self.waiting = False
             return None
-        self.msg, self.step, self.order, self._snap = msg, step, tuple(order), None
+        snap = self._decode(msg)     # ValueError (a corrupt state): nothing changes here
+        self.msg, self.step, self.order, self._snap = msg, step, tuple(order), snap
         self.state_t = time.monotonic() if now is None else now
         if self.waves:
             self.before = wait_list_of(order, getattr(msg, "wait_count", ()),
@@ -112,16 +113,19 @@ class IntentChain:
         return self._decide(extra_blocked=blocked)
 
     # ------------------------------------------------------------- deciding
+    def _decode(self, msg) -> Snapshot:
+        snap = snapshot_from_states(msg)
+        if self.min_separation is not None:
+            import dataclasses
+            snap = dataclasses.replace(snap, min_separation=float(self.min_separation))
+        return snap
+
     @property
     def snap(self) -> Optional[Snapshot]:
-        """The Snapshot of the current state, built when first needed (a UAV late in the order
-        does not spend the time while the ones ahead decide)."""
+        """The Snapshot of the current state (decoded as it came: a corrupt one is refused in
+        ``on_state``)."""
         if self._snap is None and self.msg is not None:
-            self._snap = snapshot_from_states(self.msg)
-            if self.min_separation is not None:
-                import dataclasses
-                self._snap = dataclasses.replace(self._snap,
-                                                 min_separation=float(self.min_separation))
+            self._snap = self._decode(self.msg)
         return self._snap
 
     @property

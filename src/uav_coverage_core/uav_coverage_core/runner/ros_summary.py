@@ -21,7 +21,7 @@ import numpy as np
 from ..bags.reader import MissionRecord, read_mission
 from ..scenario.model import Scenario
 from ..world.reasons import REASON_CODES, reason_kind
-from ..world.msg_codec import moves_path
+from ..world.msg_codec import agent_moves, moves_path
 from ..world.world import World, no_free_cell_reason
 from .headless import MissionResult, StepRecord, audit, decision_stats, trajectories
 
@@ -32,8 +32,9 @@ def _agents(states) -> dict[int, object]:
 
 def _msg_path(states, a) -> tuple:
     """The cells agent ``a`` of an AgentStates message has flown, oldest first."""
-    if getattr(states, "packed", False) and len(a.moves):
-        return moves_path(int(a.x), int(a.y), a.moves, int(states.width))
+    moves = agent_moves(states, a)
+    if len(moves):
+        return moves_path(int(a.x), int(a.y), moves, int(states.width))
     w = max(int(states.width), 1)
     return tuple((int(i) % w, int(i) // w) for i in a.path)
 

@@ -11,14 +11,32 @@ one bit per cell (``numpy.packbits``, little bit order, row-major ``y*width+x``)
 agent's ``path`` is empty, its ``moves`` holding ``dx, dy`` [cells] of every move since its
 start (int8 pairs, oldest first; the start is ``(x, y)`` less their sum). Unpacked states (the
 bags of older versions, the headless recorders) hold one byte per cell and the path as
-row-major indices; both rebuild the same Snapshot. Fields a message lacks (older bags) read
-as their defaults: not packed, ``plan_epoch`` 0.
+row-major indices; both rebuild the same Snapshot. Compressed states (``compressed=True``,
+packed ones only, the simulator's default) hold the two bit grids and each agent's moves as raw
+DEFLATE streams (RFC 1951, ``zlib`` with ``wbits=-15``): a half-covered 50 x 50 grid of 313
+bytes is about 80, a building's obstacle map about 25. Fields a message lacks (older bags) read
+as their defaults: not packed, not compressed, ``plan_epoch`` 0.
 """
 from __future__ import annotations
+
+import zlib
 
 import numpy as np
 
 from .snapshot import AgentView, Snapshot
+
+
+def deflate(data: bytes) -> bytes:
+    """Raw DEFLATE (no zlib header or checksum: DDS already checks the sample)."""
+    return zlib.compress(bytes(data), 9, wbits=-15)
+
+
+def inflate(data) -> bytes:
+    """The bytes of a ``deflate`` stream; ValueError if it is not one."""
+    try:
+        return zlib.decompress(np.asarray(data, dtype=np.uint8).tobytes(), wbits=-15)
+    except zlib.error as e:
+        raise ValueError(f"a compressed state field does not inflate: {e}") from None
 
 
 def path_moves(path_indices, width: int) -> np.ndarray:
@@ -51,10 +69,12 @@ def unpack_grid(data, width: int, height: int) -> np.ndarray:
 
 
 def states_fields(snap: Snapshot, all_agents: list[dict] | None = None,
-                  packed: bool = False) -> dict:
+                  packed: bool = False, compressed: bool = False) -> dict:
     """The AgentStates fields of a snapshot. ``all_agents`` (optional) adds dead UAVs as dicts
     ``{id, x, y, radius, alive=False, path}``; alive ones come from ``snap.agents``.
-    ``packed``: bit grids and paths as moves (module docstring)."""
+    ``packed``: bit grids and paths as moves; ``compressed`` (with ``packed``): those
+    deflated (module docstring)."""
+    compressed = bool(compressed and packed)
     w = snap.width
     agents = [{"id": a.id, "x": a.cell[0], "y": a.cell[1], "radius": a.radius, "alive": True,
                "path": [c[1] * w + c[0] for c in a.path]} for a in snap.agents]
@@ -64,9 +84,13 @@ def states_fields(snap: Snapshot, all_agents: list[dict] | None = None,
     agents.sort(key=lambda a: a["id"])
     for a in agents:
         a["moves"] = path_moves(a["path"], w) if packed else np.zeros(0, dtype=np.int8)
+        if compressed:
+            a["moves"] = np.frombuffer(deflate(a["moves"].tobytes()), dtype=np.int8)
         if packed:
             a["path"] = []
     grid = pack_grid if packed else (lambda g: g.astype(np.uint8).ravel())
+    if compressed:
+        grid = lambda g: np.frombuffer(deflate(pack_grid(g).tobytes()), dtype=np.uint8)  # noqa: E731
     return {
         "step": snap.step,
         "decision_order": list(snap.order),
@@ -78,15 +102,30 @@ def states_fields(snap: Snapshot, all_agents: list[dict] | None = None,
         "covered": grid(snap.covered),
         "coverage_history": np.asarray(snap.coverage_history, dtype=np.float32),
         "packed": bool(packed),
+        "compressed": compressed,
         "plan_epoch": int(snap.plan_epoch),
     }
+
+
+def agent_moves(msg, a) -> np.ndarray:
+    """The int8 moves of agent ``a`` of AgentStates ``msg`` (inflated if the state is
+    compressed); empty for an unpacked state."""
+    if not getattr(msg, "packed", False):
+        return np.zeros(0, dtype=np.int8)
+    if getattr(msg, "compressed", False):
+        return np.frombuffer(inflate(np.asarray(a.moves, np.int8).view(np.uint8)), np.int8)
+    return np.asarray(a.moves, dtype=np.int8)
 
 
 def snapshot_from_states(msg) -> Snapshot:
     """Rebuild the Snapshot from an AgentStates message (rclpy or rosbags object)."""
     w, h = int(msg.width), int(msg.height)
     packed = bool(getattr(msg, "packed", False))
-    if packed:
+    compressed = packed and bool(getattr(msg, "compressed", False))
+    if compressed:
+        obstacles = unpack_grid(np.frombuffer(inflate(msg.obstacles), np.uint8), w, h)
+        covered = unpack_grid(np.frombuffer(inflate(msg.covered), np.uint8), w, h)
+    elif packed:
         obstacles, covered = unpack_grid(msg.obstacles, w, h), unpack_grid(msg.covered, w, h)
     else:
         obstacles = np.asarray(msg.obstacles, dtype=np.uint8).reshape(h, w).astype(bool)
@@ -98,7 +137,7 @@ def snapshot_from_states(msg) -> Snapshot:
         if not a.alive:
             continue
         if packed:
-            path = moves_path(a.x, a.y, a.moves, w)
+            path = moves_path(a.x, a.y, agent_moves(msg, a), w)
         else:
             idx = np.asarray(a.path, dtype=np.int64)
             path = tuple(zip((idx % w).tolist(), (idx // w).tolist())) or ((int(a.x), int(a.y)),)
@@ -109,13 +148,14 @@ def snapshot_from_states(msg) -> Snapshot:
                     tuple(agents), history, plan_epoch=int(getattr(msg, "plan_epoch", 0)))
 
 
-def snapshot_roundtrip(snap: Snapshot, packed: bool = False) -> Snapshot:
+def snapshot_roundtrip(snap: Snapshot, packed: bool = False,
+                       compressed: bool = False) -> Snapshot:
     """The snapshot as a receiver of its message sees it (float32 threshold and history).
     The headless runner decides on this, so headless and ROS missions are identical."""
     class _Msg:
         pass
 
-    fields = states_fields(snap, packed=packed)
+    fields = states_fields(snap, packed=packed, compressed=compressed)
     m = _Msg()
     for k, v in fields.items():
         setattr(m, k, v)
