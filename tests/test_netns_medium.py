@@ -155,11 +155,13 @@ def test_swarm_table_and_picture_from_rows(tmp_path):
            "steps": 34, "violations": 0, "equal_to_loopback": True, "first_round_s": 12.0}
     bad = {"drones": 12, "link": "0ms", "chaining": "strict", "discovery": "server",
            "dds": "defaults", "error": "RosMissionError: node sim exited"}
+    coloured = dict(row, chaining="waves", order="waves", median_ms=190.0)
     result = {"waves_supported": False, "rows": [row, dict(row, drones=4, median_ms=170.0), bad,
-                                                 dict(row, dds_comparison=True)]}
+                                                 dict(row, dds_comparison=True), coloured]}
     table = report_table(result)
-    assert "| 8 | 20±5ms | strict | simple | defaults | 320.0 | 390.0 | 0 | 16000 (17000) | 34" \
-        in table
+    assert "| 8 | 20±5ms | strict | id | simple | defaults | 320.0 | 390.0 | 0 | 16000 (17000) " \
+        "| 34" in table
+    assert "| 8 | 20±5ms | waves | waves | simple | defaults | 190.0 |" in table
     assert "error: RosMissionError" in table and "waves: not run" in table
     import warnings
     with warnings.catch_warnings():

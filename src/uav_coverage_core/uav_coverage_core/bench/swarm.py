@@ -13,6 +13,9 @@ the radio profile of ``hosts.dds``; the lossy link is flown once more with Fast 
 timings (``dds`` column ``defaults``) to show what the profile is for (``auto``: the profile
 only on the lossy link). A mission that fails is
 flown once more, then reported as an error row.
+Rows ``order waves`` fly waves once more with the coloured decision order (``world.order``:
+UAVs that interact decide in different waves; 8 and 12 drones at 20 ± 5 ms, 8 with loss), each
+against its own loopback run.
 ``--quick``: 4 and 8 drones, 0 ms and 20 ± 5 ms, both discovery modes at 8 drones, 40 steps.
 Writes ``swarm.md``, ``swarm.json`` and ``swarm_rounds.png`` into ``--out``.
 """
@@ -43,6 +46,8 @@ class SwarmConfig:
     max_steps: int = 300
     deadline_s: float = 1.0
     defaults_links: tuple = ("20ms+5%loss",)   # also flown with Fast DDS's own timings
+    # waves once more with the coloured decision order (world.order), simple discovery
+    order_rows: tuple = ((8, "20±5ms"), (12, "20±5ms"), (8, "20ms+5%loss"))
     only: Optional[list] = None    # [(drones, link, discovery)] to run (None: every one)
 
     @classmethod
@@ -50,7 +55,7 @@ class SwarmConfig:
         only = [(4, "0ms", "simple"), (4, "20±5ms", "simple"), (8, "0ms", "simple"),
                 (8, "20±5ms", "simple"), (8, "20±5ms", "server")]
         return cls(drones=(4, 8), links={k: LINKS[k] for k in ("0ms", "20±5ms")},
-                   max_steps=40, only=only)
+                   max_steps=40, only=only, order_rows=((8, "20±5ms"),))
 
 
 def scenario_text(n: int, cfg: SwarmConfig, order: str = "id") -> str:
@@ -186,6 +191,19 @@ def run_swarm(out: Path, cfg: SwarmConfig, say: Callable[[str], None] = print) -
                             if "trajectories" in row and "trajectories" in ref else None)
                         rows.append(row)
                         say("  " + _line(row))
+    for n, name in cfg.order_rows if "waves" in chainings else ():
+        if n not in cfg.drones or name not in cfg.links:
+            continue
+        say(f"swarm: {n} drones, waves, decision order waves, loopback")
+        ref = _fly_or_error(n, None, "loopback", "waves", "localhost",
+                            runs / f"n{n}-waves-order-loopback", cfg, order="waves")
+        say(f"swarm: {n} drones, waves, decision order waves, link {name}")
+        row = _fly_or_error(n, cfg.links[name], name, "waves", cfg.discovery[0],
+                            runs / f"n{n}-waves-order-{name}", cfg, order="waves")
+        row["equal_to_loopback"] = (row.get("trajectories") == ref.get("trajectories")
+                                    if "trajectories" in row and "trajectories" in ref else None)
+        rows += [ref, row]
+        say("  " + _line(row))
     result = {"config": {k: v for k, v in cfg.__dict__.items() if k != "only"},
               "waves_supported": waves, "rows": [{k: v for k, v in r.items()
                                                   if k != "trajectories"} for r in rows]}
@@ -198,19 +216,20 @@ def run_swarm(out: Path, cfg: SwarmConfig, say: Callable[[str], None] = print) -
     return result
 
 
-def _fly_or_error(n, spec, name, chaining, disc, out, cfg, dds_defaults=False) -> dict:
+def _fly_or_error(n, spec, name, chaining, disc, out, cfg, dds_defaults=False,
+                  order="id") -> dict:
     """``fly``, once more if it fails (the machine is shared); then an error row."""
     import shutil
 
     for attempt in (1, 2):
         try:
-            row = fly(n, spec, chaining, disc, out, cfg, dds_defaults)
-            row["link"] = name
+            row = fly(n, spec, chaining, disc, out, cfg, dds_defaults, order)
+            row["link"], row["order"] = name, order
             return row
         except Exception as e:   # one failed mission is a row, not the suite
             error = f"{type(e).__name__}: {e}"[:300]
             shutil.rmtree(out, ignore_errors=True)
-    return {"drones": n, "link": name, "chaining": chaining, "discovery": disc,
+    return {"drones": n, "link": name, "chaining": chaining, "discovery": disc, "order": order,
             "dds": "defaults" if dds_defaults or spec is None else "radio", "error": error}
 
 
@@ -224,20 +243,20 @@ def _line(r: dict) -> str:
 
 
 def report_table(result: dict) -> str:
-    header = ["drones", "link", "chaining", "discovery", "DDS", "round median [ms]",
+    header = ["drones", "link", "chaining", "order", "discovery", "DDS", "round median [ms]",
               "round p95 [ms]",
               "rounds missing a UAV", "rx B/drone/round (max)", "steps to tau", "violations",
               "= loopback", "first round [s]"]
     rows = []
     for r in result["rows"]:
         if "error" in r:
-            rows.append([r["drones"], r["link"], r["chaining"], r["discovery"], r.get("dds", ""),
-                         "error: " + r["error"][:80]] + [""] * 7)
+            rows.append([r["drones"], r["link"], r["chaining"], r.get("order", "id"),
+                         r["discovery"], r.get("dds", ""), "error: " + r["error"][:80]] + [""] * 7)
             continue
         rx = r.get("rx_bytes_per_drone_round")
         eq = r.get("equal_to_loopback")
-        rows.append([r["drones"], r["link"], r["chaining"], r["discovery"], r.get("dds", ""),
-                     fmt(r["median_ms"]),
+        rows.append([r["drones"], r["link"], r["chaining"], r.get("order", "id"), r["discovery"],
+                     r.get("dds", ""), fmt(r["median_ms"]),
                      fmt(r["p95_ms"]), r["missing_rounds"],
                      "-" if rx is None else f"{rx:.0f} ({r['rx_bytes_per_drone_round_max']:.0f})",
                      "-" if r["steps"] is None else r["steps"], r["violations"],
@@ -259,7 +278,9 @@ def plot_rounds(result: dict, path: Path) -> None:
             continue
         if r.get("dds_comparison"):     # the lossy link once more with Fast DDS defaults
             continue
-        series.setdefault(f"{r['link']}, {r['chaining']}", []).append((r["drones"], r["median_ms"]))
+        order = "" if r.get("order", "id") == "id" else ", coloured order"
+        series.setdefault(f"{r['link']}, {r['chaining']}{order}", []).append(
+            (r["drones"], r["median_ms"]))
     for label, pts in sorted(series.items()):
         pts.sort()
         ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=label)
