@@ -116,3 +116,24 @@ def test_restarted_student_node_agrees_with_the_others_plans(tmp_path, domain):
     assert all(statuses[t + 1] == 0 for t in after if t + 1 in statuses)
     assert int(rec.steps[rejoined + 1].states.plan_epoch) == rejoined + 1
     assert back["step"] > seen["step"]
+
+
+def test_the_coloured_decision_order_flies_the_headless_mission_over_ros(tmp_path, domain):
+    """``decision_order: waves`` (``world.order``) is a world rule: over ROS in waves the
+    simulator sends the coloured order and the swarm flies the headless trajectories."""
+    from uav_coverage_core.planners.greedy import GreedyPlanner
+    from uav_coverage_core.runner.headless import run_mission, summary
+
+    uavs = {i: (0, 4 * i, 1) for i in range(5)}       # a line: by id, one long chain
+    sc = scenario_file(tmp_path, 24, uavs)
+    sc.write_text(sc.read_text() + "decision_order: waves\n")
+    m = _fly(sc, tmp_path / "run", domain, uav_ids=uavs, policy="greedy",
+             sim_params={"chaining": "waves"})
+    ros = summary_from_bag(m.bag_dir, load_scenario(sc), "greedy")
+    head = summary(run_mission(load_scenario(sc), GreedyPlanner()))
+    assert ros["reached"] and not ros["ros"]["missing"]
+    assert ros["trajectories"] == head["trajectories"] and ros["steps"] == head["steps"]
+    orders = [list(s.decision_order) for s in _raw(m.bag_dir, "/swarm/state")
+              if len(s.decision_order)]
+    assert orders[0] == [0, 2, 4, 1, 3]
+    assert ros["decision_order"] == "waves"
