@@ -7,8 +7,8 @@ a UAV far from its goal then reads 0, "on the plan", and two Table III missions 
 ``sN``: ``clip((J - max(min J - N, 0)) / 10, 0, 1)``: v2 while the cheapest candidate is at
 most N steps off the plan, else shifted so that it reads N / 10 (never all 1.0; the
 candidates of one UAV spread over at most 3 steps). ``tN``: as ``s1`` once the cheapest
-candidate is N or more steps off, else v2. ``v3`` is ``t10``, feature version 3 of
-``features.encoder`` (only the decisions v2 saw no plan in change; models/README.md has the
+candidate is N or more steps off, else v2. ``v3`` is ``t10``, feature version 3, and ``v4``
+is ``s1``, feature version 4 of ``features.encoder`` (only the decisions v2 saw no plan in change; models/README.md has the
 figures of each). The column is written here from the tracker's costs, so every encoding is flown whatever
 ``FEATURE_VERSION`` the encoder is at; the model is loaded from a temporary copy stamped with the encoder's version
 (the weights are untouched).
@@ -43,8 +43,9 @@ import numpy as np
 
 PLAN_COL = 8          # ACTION_NAMES.index("plan_steps")
 PLAN_NORM = 10.0      # [steps]
-V3 = "t10"            # the encoder's feature version 3
-ENCODINGS = ("v2", "rel", "v3")
+V3 = "t10"            # feature version 3
+V4 = "s1"             # the encoder's feature version 4
+ENCODINGS = ("v2", "rel", "v3", "v4")
 BASELINES = ("teacher", "greedy")     # flown beside the student: every ratio from one code
 _MODEL = None         # per worker: the stamped model path
 
@@ -52,7 +53,7 @@ _MODEL = None         # per worker: the stamped model path
 def plan_column(steps: np.ndarray, encoding: str) -> np.ndarray:
     """The ``plan_steps`` column of one decision under ``encoding`` from the costs [steps]."""
     steps = np.asarray(steps, dtype=np.float64)
-    encoding = V3 if encoding == "v3" else encoding
+    encoding = {"v3": V3, "v4": V4}.get(encoding, encoding)
     if encoding == "rel" and len(steps):
         steps = steps - steps.min()
     if encoding.startswith("t") and len(steps) and steps.min() >= float(encoding[1:]):

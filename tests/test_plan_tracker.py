@@ -57,10 +57,12 @@ def test_plan_steps_feature_is_scaled_shifted_far_off_the_plan_clipped_and_check
     steps = np.arange(k, dtype=float)
     f = encode(snap, 0, {}, steps)
     np.testing.assert_allclose(f.actions[:, A["plan_steps"]], np.minimum(steps / 10, 1))
-    near = encode(snap, 0, {}, steps + 9).actions[:, A["plan_steps"]]      # cheapest 9: as is
-    np.testing.assert_allclose(near, np.minimum((steps + 9) / 10, 1), rtol=1e-6)
-    # far off the plan (version 2 read 1.0 for every candidate): the cheapest reads 0.1 (not
-    # 0, the plan's waypoint) and the others their steps beyond it, clipped at 10
+    one = encode(snap, 0, {}, steps + 1).actions[:, A["plan_steps"]]      # cheapest 1: as is
+    np.testing.assert_allclose(one, np.minimum((steps + 1) / 10, 1), rtol=1e-6)
+    # off the plan (version 2 read J / 10, 1.0 for every candidate once 10 off): the cheapest
+    # reads 0.1 (not 0, the plan's waypoint), the others their steps beyond it, clipped at 10
+    near = encode(snap, 0, {}, steps + 6).actions[:, A["plan_steps"]]
+    np.testing.assert_allclose(near, np.minimum((steps + 1) / 10, 1), rtol=1e-6)
     far = encode(snap, 0, {}, np.where(steps < 3, 14.0 + steps, 40.0)).actions[:, A["plan_steps"]]
     np.testing.assert_allclose(far, np.where(steps < 3, 0.1 + steps / 10, 1.0), rtol=1e-6)
     assert encode(snap, 0, {}).actions[:, A["plan_steps"]].sum() == 0

@@ -52,9 +52,10 @@ Actions ``(K, 15)`` float32, one row per candidate in ``snap.actions(uav_id)`` o
 7   near_uav        1 if within Chebyshev 1 of another UAV's next cell           {0, 1}
 8   plan_steps      steps J the move costs against the onboard lane plan         (J - s) / 10,
                     (``planners.plan_tracker``; 0: the plan's next waypoint),    clipped to 1; 0
-                    less s = min J - 1 once every candidate of the UAV is >=     without a plan
-                    10 steps off (where version 2 read 1.0 for all): the
-                    cheapest then reads 0.1, the rest its extra steps
+                    less s = max(min J - 1, 0): the UAV's cheapest candidate     without a plan
+                    reads 0 (on the plan) or 0.1 (off it, however far: version
+                    2 read 1.0 for all once 10 steps off), the rest their
+                    extra steps beyond it
 9   gain            free, uncovered cells in the footprint at the candidate      / A -> [0, 1]
 10  gain_unclaimed  as 9, less cells inside earlier UAVs' claimed footprints     / A -> [0, 1]
 11  overlap         covered share of the free in-grid cells of that footprint    [0, 1]; 0 if
@@ -95,9 +96,10 @@ from .onnx_io import ACTION_FEATURES, AGENT_FEATURES, GLOBAL_FEATURES, MIN_GRID,
 
 # Bump whenever any feature's definition, order or normalisation changes: the runtime refuses
 # a model exported with another version.
-FEATURE_VERSION = 3   # 3: plan_steps shifted off the plan (2: plan_steps, compactness)
+FEATURE_VERSION = 4   # 4: plan_steps relative to the cheapest move off the plan (3: once
+#                       every move is 10 steps off; 2: plan_steps, compactness)
 PLAN_NORM = 10.0      # [steps] plan_steps scale
-PLAN_SHIFT_TO = 1.0   # [steps] plan_steps: read by the cheapest candidate once all saturate
+PLAN_SHIFT_TO = 1.0   # [steps] plan_steps: what the cheapest candidate off the plan reads
 
 SPATIAL_NAMES = ("ego_footprint", "ego_coverage", "others_fp", "covered", "frontier",
                  "obstacles")
@@ -332,11 +334,11 @@ def encode(snap: Snapshot, uav_id: int, claimed: Mapping[int, Cell],
         if plan_steps.shape != (k,):
             raise ValueError(f"plan_steps has shape {plan_steps.shape}, the UAV has {k} "
                              "candidates")
-        # v3: a UAV far from its plan (every candidate >= 10 steps) read 1.0 everywhere (v2);
-        # now its cheapest candidate reads 0.1 ("off the plan": 0 stays the plan's waypoint)
-        # and the others their steps beyond it
+        # v4: the cheapest candidate reads 0 on the plan and 0.1 off it however far (v2 read
+        # J / 10, 1.0 everywhere once 10 steps off; v3 shifted only then), the others their
+        # steps beyond it: the network sees how the moves compare wherever the UAV is
         cheapest = float(plan_steps.min())
-        shift = cheapest - PLAN_SHIFT_TO if cheapest >= PLAN_NORM else 0.0
+        shift = max(cheapest - PLAN_SHIFT_TO, 0.0)
         act[:, 8] = np.clip((plan_steps - shift) / PLAN_NORM, 0.0, 1.0)
     todo = free & ~covered
     claimed_fp = np.zeros_like(todo)
