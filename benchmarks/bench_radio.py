@@ -12,7 +12,8 @@ Two formats side by side:
 
 - ``before``: one byte per grid cell, every path as int32 cell indices, every intent with
   the value and reason of each candidate (the format up to this change);
-- ``now``: bit grids, paths as int8 moves, intents without values (the values go to
+- ``now``: bit grids and paths as int8 moves, both deflated (the simulator's
+  ``compress_state``), intents without values (the values go to
   ``/swarm/intent_values``, which drones do not subscribe to), wait lists and plan fields.
 
 It also prints the sequential intent hops per round that decision waves leave (the longest
@@ -74,7 +75,7 @@ def main(argv=None) -> int:
             hops.append(max(wave_index(snap, waits).values()) + 1)
             old = len(serialize_message(messages.agent_states(world, stamp, packed=False)))
             new = len(serialize_message(messages.agent_states(world, stamp, packed=True,
-                                                              waits=waits)))
+                                                              waits=waits, compressed=True)))
             fp = plan_fingerprint(planner)
             ib, inow, vnow = {}, {}, {}
             for uid, d in decisions.items():
