@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import signal
 from pathlib import Path
 
 
@@ -16,3 +17,11 @@ def processes_mentioning(text: str) -> list[str]:
         if text in cmd and int(pid) != os.getpid():
             found.append(f"{pid}: {cmd[:200]}")
     return found
+
+
+def sigint_as_in_a_terminal() -> None:
+    """``preexec_fn`` for a command that a test interrupts: SIGINT at its default, as a command
+    typed in a terminal has it. A shell's ``&`` without job control (a CI script, ``nohup ...
+    &``) starts its children with SIGINT ignored and Python keeps it so, so a Ctrl-C test run
+    from such a shell would see the interrupt lost (the mission runs to its end, exit 0)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from ros_helpers import sigint_as_in_a_terminal
 from uav_coverage_core.bags import iter_decisions, read_mission
 from uav_coverage_core.cli.main import main
 from uav_coverage_core.planners import GreedyPlanner
@@ -79,7 +80,8 @@ def test_ctrl_c_then_resume(tmp_path):
                              "--teacher", "greedy", "--episodes", "60", "--jobs", "2",
                              "--sides", "20", "--out", str(out), "--quiet"],
                             env=env, start_new_session=True, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=sigint_as_in_a_terminal)
     markers = lambda: sorted(out.glob("episodes/*/episode.json"))  # noqa: E731
     deadline = time.monotonic() + 60
     while len(markers()) < 2 and proc.poll() is None and time.monotonic() < deadline:

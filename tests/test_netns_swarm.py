@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pytest
 
+from ros_helpers import sigint_as_in_a_terminal
 from uav_coverage_core.bags.reader import read_mission
 from uav_coverage_core.hosts.netns import leftovers, namespaces_unavailable
 from uav_coverage_core.runner.ros_mission import pick_domain
@@ -118,7 +119,8 @@ def _start(tmp_path, *extra):
     out = tmp_path / "run"
     proc = subprocess.Popen(command(scenario(tmp_path, side=30, max_steps=400), out,
                                     "--link", "delay=20ms", *extra),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=sigint_as_in_a_terminal)
     end = time.monotonic() + 90
     while time.monotonic() < end:
         try:

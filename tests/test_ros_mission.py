@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from ros_helpers import processes_mentioning
+from ros_helpers import processes_mentioning, sigint_as_in_a_terminal
 from uav_coverage_core.bags.reader import read_mission
 from uav_coverage_core.planners.greedy import GreedyPlanner
 from uav_coverage_core.planners.registry import make_planner
@@ -177,7 +177,8 @@ def test_ctrl_c_stops_every_node_and_closes_the_bag(tmp_path):
         proc = subprocess.Popen([sys.executable, "-m", "uav_coverage_core.cli.main", "run",
                                  "--ros", "--scenario", str(scenario), "--out", str(out),
                                  "--quiet"], env=env, stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True)
+                                stderr=subprocess.PIPE, text=True,
+                                preexec_fn=sigint_as_in_a_terminal)
         end = time.monotonic() + 60
         step = -1
         while step < 5 and time.monotonic() < end and proc.poll() is None:
