@@ -329,6 +329,7 @@ def handle(args: argparse.Namespace) -> int:
         raise CliError("--chaining waves: the live teacher's prompt lists every move chosen "
                        "before it, so --policy llm needs strict chaining (drop the flag)")
     if args.ros:
+        run_checks.check_ros_policy(args.policy)   # an offline teacher: refused here
         run_checks.check_domain_env()
         run_checks.check_ros_limits(scenario, args.policy, bool(args.mavlink))
         if args.policy == LLM_POLICY:

@@ -45,6 +45,19 @@ def check_student(policy: str) -> None:
         raise CliError(str(e)) from None
 
 
+OFFLINE_POLICIES = {"rollout": "the rollout teacher flies the whole team ahead for every "
+                               "decision (a teacher for collect, seconds a step)"}
+
+
+def check_ros_policy(policy: str) -> None:
+    """An offline-only policy (one that needs more time than a ROS round gives) is refused for
+    ``--ros``, naming what to run instead."""
+    if policy in OFFLINE_POLICIES:
+        raise CliError(f"--policy {policy} is headless only: {OFFLINE_POLICIES[policy]}; "
+                       f"fly it without --ros, or collect with it (uav-coverage collect "
+                       f"--teacher {policy})")
+
+
 def check_domain_env(env: Optional[dict] = None) -> None:
     """A set ``ROS_DOMAIN_ID`` must be a whole number 0..232 (the runner's own check)."""
     env = os.environ if env is None else env

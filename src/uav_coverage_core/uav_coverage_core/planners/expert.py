@@ -25,6 +25,8 @@ uncovered cell any more are skipped.
 """
 from __future__ import annotations
 
+import copy
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -97,6 +99,16 @@ class ExpertPlanner(Planner):
         self._ctx: Optional[_StepContext] = None
         self.plans_made = 0
         self.last_replan_reason = ""
+
+    def fork(self) -> "ExpertPlanner":
+        """An independent copy that goes on from this plan and this step (the rollout teacher,
+        ``planners.rollout``, flies it ahead without changing this one): each track is copied,
+        the routes and the step's context are shared (neither is changed in place)."""
+        twin = copy.copy(self)
+        if self._state is not None:
+            twin._state = dataclasses.replace(
+                self._state, tracks={i: copy.copy(t) for i, t in self._state.tracks.items()})
+        return twin
 
     # ------------------------------------------------------------------ planning
     @staticmethod
@@ -244,12 +256,10 @@ class ExpertPlanner(Planner):
         ys = np.fromiter((c[1] for c in cells), dtype=np.int64, count=len(cells))
         return self._cost(ctx, uav_id, xs, ys, self._radius(snap, uav_id))
 
-    def score(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> ActionValues:
-        cells = snap.actions(uav_id)
-        if not cells:
-            return ActionValues(uav_id, (), (), (), self.name)
+    def _values(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell], cells: list[Cell]):
+        """``(gains, cost, values, blocked, free_k)`` of ``cells`` (module docstring); the
+        best free one is remembered as the UAV's advised cell."""
         ctx = self._prepare(snap)
-        agent = snap.agent(uav_id)
         r = self._radius(snap, uav_id)
         rate = float(step_rate(r))
         new = ctx.uncovered.copy()
@@ -260,19 +270,38 @@ class ExpertPlanner(Planner):
         xs = np.fromiter((c[0] for c in cells), dtype=np.int64, count=len(cells))
         ys = np.fromiter((c[1] for c in cells), dtype=np.int64, count=len(cells))
         gains = box_counts(summed_area(new), xs, ys, r).astype(float)
-        track = self._state.tracks[uav_id]
-        target = track.target
         cost = self._cost(ctx, uav_id, xs, ys, r)
-        why_plan = (f"waypoint {track.ptr + 1}/{len(track.route)} of its lane sweep"
-                    if target is not None else "route done: helping")
         values = gains - rate * cost
         blocked = blocked_cells(snap, uav_id, claimed)
         free_k = [k for k, c in enumerate(cells) if c not in blocked]
+        if self.track_advice:     # the first of the best free values (numpy: first maximum)
+            self._state.tracks[uav_id].advised = (
+                cells[free_k[int(np.argmax(values[free_k]))]] if free_k
+                else snap.agent(uav_id).cell)
+        return gains, cost, values, blocked, free_k
+
+    def decide(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> Cell:
+        """The cell ``decide_one`` would pick from ``score`` (the first best free candidate;
+        staying when all are blocked), with the same bookkeeping, without the values and
+        reasons (the rollout teacher flies the expert ahead with it)."""
+        cells = snap.actions(uav_id)
+        if not cells:
+            return snap.agent(uav_id).cell
+        _, _, values, _, free_k = self._values(snap, uav_id, claimed, cells)
+        return cells[free_k[int(np.argmax(values[free_k]))]] if free_k else snap.agent(uav_id).cell
+
+    def score(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> ActionValues:
+        cells = snap.actions(uav_id)
+        if not cells:
+            return ActionValues(uav_id, (), (), (), self.name)
+        gains, cost, values, blocked, free_k = self._values(snap, uav_id, claimed, cells)
+        rate = float(step_rate(self._radius(snap, uav_id)))
+        track = self._state.tracks[uav_id]
+        target = track.target
+        why_plan = (f"waypoint {track.ptr + 1}/{len(track.route)} of its lane sweep"
+                    if target is not None else "route done: helping")
         best = values[free_k].max() if free_k else values.max()
         q = 100.0 * np.exp(-np.maximum(0.0, best - values) / rate)  # the best free move: 100
-        if self.track_advice:
-            track.advised = (cells[max(free_k, key=lambda k: (values[k], -k))] if free_k
-                             else agent.cell)
         holder = {c: j for j, c in claimed.items()}
         holder.update({a.cell: a.id for a in snap.agents if a.id != uav_id and a.id not in claimed})
         scores, reasons = [], []

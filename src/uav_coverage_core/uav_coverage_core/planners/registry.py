@@ -60,5 +60,6 @@ register("greedy", GreedyPlanner)
 register("random", RandomPlanner)
 register("expert", "uav_coverage_core.planners.expert:ExpertPlanner")
 register("sweep", "uav_coverage_core.planners.sweep:SweepPlanner")
+register("rollout", "uav_coverage_core.planners.rollout:RolloutPlanner")   # offline teacher
 register("student", "uav_coverage_core.planners.student:StudentPlanner")
 register("onnx", "uav_coverage_core.planners.student:StudentPlanner")   # the policy node name for the student

@@ -1,0 +1,193 @@
+"""The rollout teacher: one-step policy improvement over the expert, for offline teaching.
+
+For UAV ``i`` at step ``t`` (the UAVs before it in the decision order have claimed their
+cells) the expert (``planners.expert``) scores every candidate. The best ``k`` unblocked ones
+by the expert's Q (the expert's own pick first) are each flown ahead headless: UAV ``i`` takes
+the candidate, the UAVs after it in this step and the whole team in the steps after decide as
+the expert would (a ``fork`` of the expert's plan, the chain of ``planners.base``), up to
+``horizon`` steps or until C >= tau. The candidate whose rollout reaches tau first wins (ties:
+the one the expert ranks higher); a rollout cut at the horizon counts its steps plus the
+steps its lane plan still has to fly (the longest remaining route: a cost-to-go estimate).
+
+The rollout flies a model of the world built from the Snapshot alone, so it runs wherever a
+planner runs and the same snapshots give the same decisions (no randomness): the obstacles
+stay as they are now, no failure or join comes, the decision order stays the snapshot's.
+Where that model is the world (static obstacles, no events, the ``id`` order) and the horizon
+is the whole mission, the rollout of the expert's own pick is the expert's flight from there,
+so the chosen move never needs more steps than the expert would from the same state (the
+classical rollout improvement; ``tests/test_rollout_teacher.py`` holds it).
+
+Values (a teacher's ``ActionValues``): a rolled-out candidate scores
+``Q = 100 * exp(-(cost - best))`` with cost in steps (one step slower: about 37; the winner
+100, a tie below it 99.99); the other unblocked candidates keep the expert's order below the
+worst rolled-out one; blocked cells 0. Each reason says what its rollout gave.
+
+Cost per decision: ``k`` rollouts of up to ``horizon`` team steps, each step one expert
+decision per UAV (``benchmarks/bench_rollout.py`` measures it).
+"""
+from __future__ import annotations
+
+import math
+from typing import Optional
+
+import numpy as np
+
+from ..world.grid import Cell, footprint_slices
+from ..world.snapshot import AgentView, Snapshot
+from .base import ActionValues, Planner, blocked_cells
+from .expert import ExpertPlanner
+
+DEFAULT_K = 4            # candidates rolled out per decision
+DEFAULT_HORIZON = 40     # [steps] a rollout flies at most; then the plan's cost-to-go
+TIE_WEIGHT = 0.5         # < 1: the shortfall-area tie-break never outweighs one step
+
+
+class RolloutWorld:
+    """The team flown ahead from ``snap`` (the model of the module docstring): cells, the
+    covered map and the step; ``apply`` moves every UAV at once and marks the footprints."""
+
+    def __init__(self, snap: Snapshot):
+        self.snap0 = snap
+        self.step = snap.step
+        self.free = ~snap.obstacles
+        self.covered = snap.covered.copy()
+        self.cells = {a.id: a.cell for a in snap.agents}
+        self.radii = {a.id: a.radius for a in snap.agents}
+        n_free = int(np.count_nonzero(self.free))
+        self.need = math.ceil(snap.threshold * n_free - 1e-9)   # covered free cells for tau
+        self.count = int(np.count_nonzero(self.covered & self.free))
+
+    @property
+    def shortfall(self) -> int:
+        """Covered free cells still missing for tau (0: reached)."""
+        return max(0, self.need - self.count)
+
+    def snapshot(self) -> Snapshot:
+        s = self.snap0
+        agents = tuple(AgentView(a.id, self.cells[a.id], a.radius, (self.cells[a.id],))
+                       for a in s.agents)
+        return Snapshot(self.step, s.width, s.height, s.threshold, s.obstacles,
+                        self.covered.copy(), agents, (), s.plan_epoch, s.min_separation)
+
+    def apply(self, moves: dict[int, Cell]) -> None:
+        w, h = self.snap0.width, self.snap0.height
+        for i, c in moves.items():
+            self.cells[i] = (int(c[0]), int(c[1]))
+            sl = footprint_slices(self.cells[i], self.radii[i], w, h)
+            cov = self.covered[sl]
+            cov |= self.free[sl]
+        self.step += 1
+        self.count = int(np.count_nonzero(self.covered & self.free))
+
+
+def _plan_left(expert: ExpertPlanner) -> int:
+    """The steps [steps] the expert's lane plan still has to fly: its longest remaining route."""
+    st = expert._state          # noqa: SLF001 - the expert's own bookkeeping, read only
+    if st is None:
+        return 0
+    return max((len(t.route) - t.ptr for t in st.tracks.values()), default=0)
+
+
+class RolloutPlanner(Planner):
+    """One-step rollout over the expert (module docstring). ``k``: candidates rolled out per
+    decision (>= 1; 1 flies as the expert); ``horizon``: steps [steps] a rollout flies at most
+    (None: to tau or ``step_limit``); ``step_limit``: the step [steps] at which a rollout that
+    has not reached tau stops (the missions' default ``max_steps``)."""
+
+    name = "rollout"
+
+    def __init__(self, k: int = DEFAULT_K, horizon: Optional[int] = DEFAULT_HORIZON,
+                 step_limit: int = 300):
+        if int(k) < 1:
+            raise ValueError(f"k must be >= 1, got {k}")
+        if horizon is not None and int(horizon) < 1:
+            raise ValueError(f"horizon must be >= 1 step (or None: the whole mission), got {horizon}")
+        self.k = int(k)
+        self.horizon = None if horizon is None else int(horizon)
+        self.step_limit = int(step_limit)
+        self.base = ExpertPlanner()
+        self.rollouts = 0           # rollouts flown since reset
+        self.rollout_steps = 0      # team steps flown in them
+        self.last: dict = {}        # the last score's rollouts: {"expert": .., "chosen": ..}
+
+    def reset(self, seed: int = 0) -> None:
+        self.base.reset(seed)
+        self.rollouts = self.rollout_steps = 0
+
+    def prepare(self, snap: Snapshot, uav_id: int) -> None:
+        self.base.prepare(snap, uav_id)
+
+    # ------------------------------------------------------------------ rollouts
+    def rollout(self, snap: Snapshot, expert: ExpertPlanner, claimed: dict[int, Cell]) -> tuple:
+        """Fly ahead from ``snap`` with the UAVs of ``claimed`` on their claims and the rest of
+        the team deciding as ``expert`` (a fork: it is changed). Returns ``(cost, steps,
+        reached)``: ``steps`` [steps] flown, ``cost`` those plus the cost-to-go when cut at the
+        horizon, plus ``TIE_WEIGHT`` times the mean shortfall share over the flight."""
+        world = RolloutWorld(snap)
+        claims = dict(claimed)
+        for j in snap.order:                    # the rest of this step, in the chain
+            if j not in claims:
+                claims[j] = expert.decide(snap, j, claims)
+        need0 = max(world.shortfall, 1)
+        area = 0.0
+        steps = 0
+        moves = claims
+        self.rollouts += 1
+        while True:
+            world.apply(moves)
+            steps += 1
+            area += world.shortfall / need0
+            if world.shortfall == 0 or world.step >= self.step_limit:
+                break
+            if self.horizon is not None and steps >= self.horizon:
+                break
+            nxt = world.snapshot()
+            moves = {}
+            for i in nxt.order:              # the chain (base.decide_team), cells only
+                moves[i] = expert.decide(nxt, i, moves)
+        self.rollout_steps += steps
+        reached = world.shortfall == 0
+        cost = float(steps)
+        if not reached and world.step < self.step_limit:
+            expert.prepare(world.snapshot(), snap.order[0])   # the plan as of the last step
+            cost += max(_plan_left(expert), 1)
+        elif not reached:
+            cost += world.shortfall / need0
+        return cost + TIE_WEIGHT * area / steps, steps, reached
+
+    # ------------------------------------------------------------------- scoring
+    def score(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> ActionValues:
+        base = self.base.score(snap, uav_id, claimed)
+        cells = base.cells
+        if not cells:
+            return ActionValues(uav_id, (), (), (), self.name)
+        blocked = blocked_cells(snap, uav_id, claimed)
+        free_k = [k for k, c in enumerate(cells) if c not in blocked]
+        ranked = sorted(free_k, key=lambda k: (-base.scores[k], k))   # the expert's pick first
+        top = ranked[:self.k]
+        self.last = {}
+        if len(top) < 2:                   # nothing to compare: the expert's values
+            return ActionValues(uav_id, cells, base.scores,
+                                tuple(f"expert: {r}" for r in base.reasons), self.name)
+        outcome = {}
+        for k in top:
+            outcome[k] = self.rollout(snap, self.base.fork(), {**claimed, uav_id: cells[k]})
+        best = min(top, key=lambda k: (outcome[k][0], top.index(k)))
+        best_cost = outcome[best][0]
+        expert_steps = outcome[top[0]][1]
+        self.last = {"expert": outcome[top[0]], "chosen": outcome[best], "cell": cells[best]}
+        scores = [0.0] * len(cells)
+        reasons = list(base.reasons)
+        for k in top:
+            cost, steps, reached = outcome[k]
+            q = 100.0 * math.exp(-max(0.0, cost - best_cost))
+            scores[k] = q if k == best else min(q, 99.99)
+            what = f"tau in {steps} step(s)" if reached else f"{steps} step(s) flown, ~{cost:.0f} to tau"
+            rel = "the expert's pick" if k == top[0] else f"expert's pick: {expert_steps}"
+            reasons[k] = f"rollout: {what} ({rel})"
+        floor = 0.99 * min(scores[k] for k in top)
+        kth = base.scores[top[-1]]
+        for k in ranked[len(top):]:
+            scores[k] = floor * base.scores[k] / kth if kth > 0 else 0.0
+            reasons[k] = f"not rolled out (expert rank {ranked.index(k) + 1}): {base.reasons[k]}"
+        return ActionValues(uav_id, cells, tuple(scores), tuple(reasons), self.name)
