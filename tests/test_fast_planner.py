@@ -88,3 +88,52 @@ def test_help_targets_leave_out_the_cells_the_other_routes_sweep():
             want = uncovered & ~swept
             want = want if want.any() else uncovered
             assert np.array_equal(ctx.help_target[i], want), (trial, i)
+
+
+def _prune_by_definition(uncovered, p, r, route):
+    """``prune`` as first written: every pass looks at every waypoint not yet pinned."""
+    h, w = uncovered.shape
+    pts = [tuple(p)] + list(route)
+    cnt = np.where(uncovered, 0, 1 << 24).astype(np.int64)
+    for x, y in pts:
+        cnt[max(0, y - r):y + r + 1, max(0, x - r):x + r + 1] += 1
+    pinned = [False] * len(pts)
+    changed = True
+    while changed:
+        changed = False
+        k = 1
+        while k < len(pts):
+            x, y = pts[k]
+            sl = (slice(max(0, y - r), y + r + 1), slice(max(0, x - r), x + r + 1))
+            if not pinned[k] and (cnt[sl] <= 1).any():
+                pinned[k] = True
+            elif not pinned[k] and (k == len(pts) - 1 or max(
+                    abs(pts[k + 1][0] - pts[k - 1][0]), abs(pts[k + 1][1] - pts[k - 1][1])) <= r):
+                cnt[sl] -= 1
+                del pts[k], pinned[k]
+                changed = True
+                continue
+            k += 1
+    return pts[1:]
+
+
+def test_prune_drops_the_waypoints_its_definition_drops():
+    """The pre-pinned, look-again-only-when-changed prune equals the plain passes, on
+    random walks (dense and sparse uncovered cells, every radius)."""
+    from uav_coverage_core.planners.expert_lanes import prune
+
+    rng = np.random.default_rng(21)
+    dropped = 0
+    for _ in range(600):
+        w, h, r = int(rng.integers(4, 40)), int(rng.integers(4, 40)), int(rng.integers(1, 4))
+        uncovered = rng.random((h, w)) < rng.uniform(0.2, 1.0)
+        cur = p = (int(rng.integers(w)), int(rng.integers(h)))
+        route = []
+        for _ in range(int(rng.integers(1, 40))):
+            cur = (int(np.clip(cur[0] + rng.integers(-r, r + 1), 0, w - 1)),
+                   int(np.clip(cur[1] + rng.integers(-r, r + 1), 0, h - 1)))
+            route.append(cur)
+        want = _prune_by_definition(uncovered, p, r, route)
+        assert prune(uncovered, p, r, list(route)) == want
+        dropped += len(route) - len(want)
+    assert dropped > 500     # the walks overlap: prune has work to do

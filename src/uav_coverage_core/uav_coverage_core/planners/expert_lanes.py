@@ -114,6 +114,18 @@ def _route(uncovered: np.ndarray, rect: Rect, p: Cell, r: int, horizontal: bool,
 NOT_UNCOVERED = 1 << 24   # added to the footprint counts of cells not to cover (prune)
 
 
+def _holds_sole_cell(cnt: np.ndarray, pts: list[tuple[int, int]], r: int) -> list[bool]:
+    """Per point of ``pts``: does its footprint (Chebyshev ``r``, clipped to ``cnt``) hold a
+    cell whose count is <= 1? One summed-area table instead of a slice per point."""
+    h, w = cnt.shape
+    sat = np.zeros((h + 1, w + 1), dtype=np.int32)
+    np.cumsum(np.cumsum(cnt <= 1, axis=0, dtype=np.int32), axis=1, out=sat[1:, 1:])
+    xy = np.asarray(pts, dtype=np.int64)
+    x0, x1 = np.maximum(xy[:, 0] - r, 0), np.minimum(xy[:, 0] + r + 1, w)
+    y0, y1 = np.maximum(xy[:, 1] - r, 0), np.minimum(xy[:, 1] + r + 1, h)
+    return ((sat[y1, x1] - sat[y0, x1] - sat[y1, x0] + sat[y0, x0]) > 0).tolist()
+
+
 def prune(uncovered: np.ndarray, p: Cell, r: int, route: list[Cell]) -> list[Cell]:
     """Drop waypoints whose footprint holds no uncovered cell that no other footprint of the
     route covers, as long as the moves around it stay within r."""
@@ -129,26 +141,42 @@ def prune(uncovered: np.ndarray, p: Cell, r: int, route: list[Cell]) -> list[Cel
     for x, y in pts:
         cnt[max(0, y - r):y + r + 1, max(0, x - r):x + r + 1] += 1
     # a waypoint whose footprint holds an uncovered cell no other footprint covers keeps it
-    # for good (the counts only fall): once seen, later passes skip it
-    pinned = [False] * len(pts)
+    # for good (the counts only fall): once seen, later passes skip it. Those that hold one
+    # before anything is dropped are found at once (box counts of the cells at <= 1).
+    # A waypoint is looked at again only when that can change what it gave: its counts
+    # (``stale``: a dropped footprint within 2r) or its neighbours (``dirty``) changed
+    pinned = _holds_sole_cell(cnt, pts, r)
+    stale = [False] * len(pts)     # the counts of its footprint fell since it was checked
+    dirty = [True] * len(pts)      # to look at in this pass or the next
+    reach = 2 * r
     changed = True
     while changed:
         changed = False
         k = 1
         while k < len(pts):
-            if pinned[k]:
+            if pinned[k] or not dirty[k]:
                 k += 1
                 continue
+            dirty[k] = False
             x, y = pts[k]
             sl = (slice(max(0, y - r), y + r + 1), slice(max(0, x - r), x + r + 1))
+            if stale[k]:
+                stale[k] = False
+                if (cnt[sl] <= 1).any():
+                    pinned[k] = True
+                    k += 1
+                    continue
             prev = pts[k - 1]
-            if (cnt[sl] <= 1).any():
-                pinned[k] = True
-            elif k == len(pts) - 1 or max(abs(pts[k + 1][0] - prev[0]),
-                                          abs(pts[k + 1][1] - prev[1])) <= r:
+            if k == len(pts) - 1 or max(abs(pts[k + 1][0] - prev[0]),
+                                        abs(pts[k + 1][1] - prev[1])) <= r:
                 cnt[sl] -= 1
-                del pts[k]
-                del pinned[k]
+                del pts[k], pinned[k], stale[k], dirty[k]
+                for i, (px, py) in enumerate(pts):
+                    if abs(px - x) <= reach and abs(py - y) <= reach:
+                        stale[i] = dirty[i] = True
+                dirty[k - 1] = True
+                if k < len(pts):
+                    dirty[k] = True
                 changed = True
                 continue
             k += 1
