@@ -131,6 +131,7 @@ class Partitioner:
         self.efficiency, self.singles_upto = efficiency, singles_upto
         self.calls = 0
         self._leaf: dict = {}
+        self._cands: dict = {}   # (rect, members, axis) -> _axis_candidates' list
 
     def leaf(self, rect: Rect, k: int) -> float:
         key = (rect, k)
@@ -143,6 +144,16 @@ class Partitioner:
         if axis == 0:
             return Rect(rect.x0, cut, rect.y0, rect.y1), Rect(cut, rect.x1, rect.y0, rect.y1)
         return Rect(rect.x0, rect.x1, rect.y0, cut), Rect(rect.x0, rect.x1, cut, rect.y1)
+
+    def _candidates(self, rect: Rect, members: list[int], axis: int) -> list[tuple]:
+        """``_axis_candidates``, kept: a search reaches the same rectangle and group again
+        by other cuts (about one call in seven on 10 UAVs at 60 x 60); the list is not
+        changed by its readers."""
+        key = (rect, tuple(members), axis)
+        got = self._cands.get(key)
+        if got is None:
+            got = self._cands[key] = self._axis_candidates(rect, members, axis)
+        return got
 
     def _axis_candidates(self, rect: Rect, members: list[int], axis: int) -> list[tuple]:
         """Every split of ``members`` along ``axis``, with every cut position, estimated at
@@ -229,7 +240,7 @@ class Partitioner:
         self.calls += 1
         if len(members) == 1:
             return self.leaf(rect, members[0]), [(rect, members[0])]
-        cands = self._axis_candidates(rect, members, 0) + self._axis_candidates(rect, members, 1)
+        cands = self._candidates(rect, members, 0) + self._candidates(rect, members, 1)
         if not cands:  # a one-cell rectangle shared by several UAVs
             return self.leaf(rect, members[0]), [(rect, k) for k in members]
         cands.sort(key=lambda c: (c[0], c[1]))
