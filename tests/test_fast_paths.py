@@ -208,3 +208,23 @@ def test_preparing_while_waiting_leaves_every_decision_as_it_was(tmp_path):
         assert ahead == plain
         # strict chaining: every UAV but the first in the order waits, each step
         assert sum(none.values()) == 0 and sum(done.values()) == 12 * 3
+
+
+def test_obstacle_feature_is_an_obstacle_on_the_cell_or_next_to_it():
+    """Action feature 12 (read only when an obstacle is near the candidates' window) is 1
+    exactly where an obstacle is within Chebyshev 1 of the candidate, with and without
+    obstacles nearby."""
+    rng = np.random.default_rng(12)
+    for trial in range(30):
+        w, h = int(rng.integers(8, 30)), int(rng.integers(8, 30))
+        obstacles = tuple({(int(rng.integers(w)), int(rng.integers(h)))
+                           for _ in range(int(rng.integers(0, 12)))})
+        free = [(x, y) for x in range(w) for y in range(h) if (x, y) not in obstacles]
+        starts = [free[int(i)] for i in rng.choice(len(free), 3, replace=False)]
+        uavs = tuple(UavSpec(i, int(rng.integers(1, 4)), starts[i]) for i in range(3))
+        snap = World(Scenario("obst", trial, w, h, uavs, max_steps=9,
+                              static_obstacles=obstacles)).snapshot()
+        for uid in snap.order:
+            f = encode(snap, uid, {})
+            want = [float(_box(snap.obstacles, x, y, 1).any()) for x, y in f.cells]
+            assert f.actions[:, 12].tolist() == want

@@ -351,7 +351,9 @@ def encode(snap: Snapshot, uav_id: int, claimed: Mapping[int, Cell],
     act[:, 9] = n_todo / area
     act[:, 10] = n_unclaimed / area
     act[:, 11] = np.where(n_free > 0, n_cov / np.maximum(n_free, 1), 0.0)
-    act[:, 12] = _window_box_sums([snap.obstacles], c, 1)[0] > 0
+    x0, x1, y0, y1 = _window(c, 1, w, h)
+    if snap.obstacles[y0:y1, x0:x1].any():     # else no candidate is next to an obstacle
+        act[:, 12] = _window_box_sums([snap.obstacles], c, 1)[0] > 0
     if todo.any():
         act[:, 13] = _nearest_distance(_tables(todo[None]), c, max(w, h)) / g
     act[:, 14] = perimeter_delta(new, c, r) / (4.0 * (2 * r + 1))
