@@ -210,6 +210,23 @@ def test_preparing_while_waiting_leaves_every_decision_as_it_was(tmp_path):
         assert sum(none.values()) == 0 and sum(done.values()) == 12 * 3
 
 
+def test_ego_coverage_of_a_long_path_is_the_union_of_its_footprints():
+    """Past ``PATH_LOOP_MAX`` distinct cells the ego coverage map is a dilation; it equals
+    the union of the clipped footprints (grids down to 1 cell, radii 0..3)."""
+    from uav_coverage_core.world.grid import footprint_slices
+    from uav_coverage_core.world.snapshot import PATH_LOOP_MAX, dilate
+
+    rng = np.random.default_rng(8)
+    for _ in range(400):
+        w, h, r = int(rng.integers(1, 50)), int(rng.integers(1, 50)), int(rng.integers(0, 4))
+        cells = {(int(rng.integers(w)), int(rng.integers(h)))
+                 for _ in range(int(rng.integers(1, 3 * PATH_LOOP_MAX)))}
+        want = np.zeros((h, w), dtype=bool)
+        for c in cells:
+            want[footprint_slices(c, r, w, h)] = True
+        assert np.array_equal(dilate(cells, r, w, h), want)
+
+
 def test_obstacle_feature_is_an_obstacle_on_the_cell_or_next_to_it():
     """Action feature 12 (read only when an obstacle is near the candidates' window) is 1
     exactly where an obstacle is within Chebyshev 1 of the candidate, with and without

@@ -83,7 +83,31 @@ class Snapshot:
     def ego_coverage(self, uav_id: int) -> np.ndarray:
         """Cells within the UAV's footprint at any step so far (the paper's eq. 8)."""
         a = self.by_id[uav_id]
+        cells = set(a.path)
+        if len(cells) > PATH_LOOP_MAX:
+            return dilate(cells, a.radius, self.width, self.height)
         mask = np.zeros((self.height, self.width), dtype=bool)
-        for c in set(a.path):
+        for c in cells:
             mask[footprint_slices(c, a.radius, self.width, self.height)] = True
         return mask
+
+
+PATH_LOOP_MAX = 20  # distinct path cells beyond which ``dilate`` is quicker than a slice each
+
+
+def dilate(cells, radius: int, width: int, height: int) -> np.ndarray:
+    """``(height, width)`` bool: the cells within Chebyshev ``radius`` of one of ``cells``
+    (x, y), the union of their clipped footprints: the marked cells shifted by up to
+    ``radius`` along x, then along y."""
+    mask = np.zeros((height, width), dtype=bool)
+    xs, ys = zip(*cells)
+    mask[list(ys), list(xs)] = True
+    rows = mask.copy()
+    for d in range(1, radius + 1):
+        rows[:, d:] |= mask[:, :-d]
+        rows[:, :-d] |= mask[:, d:]
+    out = rows.copy()
+    for d in range(1, radius + 1):
+        out[d:] |= rows[:-d]
+        out[:-d] |= rows[d:]
+    return out
