@@ -81,6 +81,26 @@ def test_a_staying_uav_is_never_asked_and_the_mover_is():
     assert (c.uav_id, c.kind, c.other) == (0, "collision", 1) and r.missing == {1}
 
 
+@pytest.mark.parametrize("moves,kind,cell", [
+    ({0: (1, 0), 1: (0, 0)}, "swap", (0, 0)),          # UAVs 0 and 1 trade cells
+    ({0: (1, 1), 1: (0, 1)}, "separation", (0, 1))])   # their diagonals cross
+def test_a_swap_or_a_crossing_is_refused_re_asked_then_settled_by_staying(moves, kind, cell):
+    """Separation in the air over ROS: the simulator's round refuses the later mover with the
+    new kind and asks it again; proposed once more, both UAVs are kept where they were."""
+    w = world3()
+    r = Round(w, max_retries=1)
+    for uid, target in {**moves, 2: (3, 0)}.items():
+        r.offer(uid, 0, target, 0)
+    (c,) = r.next_phase(w)
+    assert (c.uav_id, c.kind, c.other, c.cell) == (1, kind, 0, cell), c
+    assert cell in c.blocked and r.phase == "retry" and r.awaiting == {1}
+    assert r.offer(1, 0, cell, 1) == "accepted"         # the same move again
+    assert r.next_phase(w) == [] and r.phase == "closed"
+    w.apply(r.moves())
+    assert w.positions() == {0: (0, 0), 1: (1, 0), 2: (3, 0)}
+    assert w.rejected[kind] == 1 and not w.check_moves(w.positions())
+
+
 def test_rule_kinds_and_reason_codes():
     w = world3()
     r = Round(w, max_retries=2)
