@@ -9,6 +9,7 @@ import pytest
 
 from uav_coverage_core.planners.base import blocked_cells, decide_team
 from uav_coverage_core.planners.registry import make_planner
+from uav_coverage_core.planners.student import default_model_path
 from uav_coverage_core.runner.headless import air_conflicts, audit, run_mission
 from uav_coverage_core.scenario.generator import random_scenario
 from uav_coverage_core.scenario.loader import ScenarioError, load_scenario
@@ -89,8 +90,10 @@ def test_closed_form_and_the_audits_sampling_agree():
             (a0, a1, b0, b1, sep, closest_approach(a0, a1, b0, b1))
 
 
-@pytest.mark.parametrize("policy", ["greedy", "expert", "random", "sweep"])
+@pytest.mark.parametrize("policy", ["greedy", "expert", "random", "sweep", "student"])
 def test_planners_never_propose_a_swap_or_a_close_pass(policy):
+    if policy == "student" and not default_model_path().exists():
+        pytest.skip(f"no shipped student at {default_model_path()}")
     for seed in range(3):
         sc = random_scenario(seed, uavs=(4, 7), sides=(20, 25), max_steps=60)
         res = run_mission(sc, make_planner(policy))
