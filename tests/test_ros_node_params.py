@@ -130,6 +130,13 @@ def test_start_only_parameters_are_read_only_and_a_dynamic_one_applies(env, doma
             pol = AsyncParameterClient(node, "/uav3/policy_node")
             sim = AsyncParameterClient(node, "/sim_node")
             assert pol.wait_for_services(30) and sim.wait_for_services(30)
+            # the simulator's process holds two nodes, each under its own name (issue 11.1)
+            end, names = time.monotonic() + 20, []
+            while time.monotonic() < end and ("sim_services", "/") not in names:
+                executor.spin_once(timeout_sec=0.1)
+                names = node.get_node_names_and_namespaces()
+            assert names.count(("sim_node", "/")) == 1, names
+            assert names.count(("sim_services", "/")) == 1, names
             (r,) = _set(pol, node, executor, [Parameter("backend", value="random")])
             assert not r.successful and "read-only" in r.reason, r
             (r,) = _set(pol, node, executor, [Parameter("use_sim_time", value=True)])

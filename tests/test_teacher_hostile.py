@@ -133,9 +133,12 @@ def test_hostile_answers_complete_and_are_rejected():
     for text, kind in (("{" * 20_000, "too_deep"), ('{"a": } ' * 7_000, "not_json"),
                        (('{' * 30 + '"x"' + '}' * 30 + " ") * 600, "not_json"),
                        ("x" * 70_000, "too_long")):
+        t0 = time.monotonic()
         with pytest.raises(AnswerError) as e:
             extract_json(text)
         assert e.value.kind == kind
+        # linear: well under a second each (quadratic, 20,000 '{' took 14 s)
+        assert time.monotonic() - t0 < 1.0, (kind, time.monotonic() - t0)
     assert extract_json("{}" * 1000 + ' {"a": 1}') == {}   # the first piece that parses
 
 
@@ -288,3 +291,23 @@ def test_a_cache_that_cannot_be_written_costs_the_cache_not_the_answer(tmp_path,
     with FakeLLMServer("gemini") as server:
         planner = LLMPlanner(backend(server), cache=tmp_path / "c", decision_budget_s=5)
         assert planner.score(snapshot(), 1, {}).source == "gemini"
+
+
+def test_the_teacher_nodes_mission_line_names_the_breaker():
+    """The teacher node's end-of-mission line (over ROS) says what the run's line says."""
+    from types import SimpleNamespace
+
+    from llm_teacher_node.teacher_node import TeacherNode
+
+    def line(planner):
+        return TeacherNode.report_line(SimpleNamespace(teacher=planner, times_s=[0.1]))
+
+    planner = LLMPlanner(_Broken("m", api_key=KEY, base_url="http://127.0.0.1:9/v1"),
+                         decision_budget_s=2, breaker_failures=2, breaker_cooldown_s=60)
+    planner.score(snapshot(), 1, {})
+    assert "circuit breaker" not in line(planner)          # one failure: still closed
+    for _ in range(3):
+        planner.score(snapshot(), 1, {})
+    assert "4 fallbacks" in line(planner)
+    assert "the circuit breaker opened 1x and answered 2 decisions by the fallback" in \
+        line(planner), line(planner)
