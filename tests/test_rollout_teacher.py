@@ -91,13 +91,14 @@ def test_the_expert_picks_rollout_is_the_experts_own_flight(seed):
     assert reached and flown == steps(expert)
 
 
-@pytest.mark.parametrize("seed,radii", [(0, (1, 1)), (3, (1, 2)), (4, (2, 1, 1))])
-def test_never_slower_than_the_expert_with_whole_mission_rollouts(seed, radii):
+@pytest.mark.parametrize("seed,radii,replan", [(0, (1, 1), False), (3, (1, 2), False),
+                                               (4, (2, 1, 1), False), (3, (1, 2), True)])
+def test_never_slower_than_the_expert_with_whole_mission_rollouts(seed, radii, replan):
     """At every decision the chosen move's rollout needs no more steps than the expert's pick's
     (the pick is among those rolled out); the next decision's expert pick flies on what was
     chosen (the model is exact), so the mission needs no more steps than the expert's."""
     sc = mission(seed, radii=radii)
-    planner = RolloutPlanner(k=3, horizon=None)
+    planner = RolloutPlanner(k=3, horizon=None, replan=replan)
     chain = []          # per decision with a choice: (step, expert pick's steps, chosen's steps)
 
     orig = planner.score

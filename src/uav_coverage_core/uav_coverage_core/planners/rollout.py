@@ -39,6 +39,7 @@ from .expert import ExpertPlanner
 
 DEFAULT_K = 4            # candidates rolled out per decision
 DEFAULT_HORIZON = 40     # [steps] a rollout flies at most; then the plan's cost-to-go
+DEFAULT_REPLAN = False   # True: also roll each candidate out with a new plan at the next step
 TIE_WEIGHT = 0.5         # < 1: the shortfall-area tie-break never outweighs one step
 
 
@@ -97,7 +98,7 @@ class RolloutPlanner(Planner):
     name = "rollout"
 
     def __init__(self, k: int = DEFAULT_K, horizon: Optional[int] = DEFAULT_HORIZON,
-                 step_limit: int = 300):
+                 step_limit: int = 300, replan: bool = DEFAULT_REPLAN):
         if int(k) < 1:
             raise ValueError(f"k must be >= 1, got {k}")
         if horizon is not None and int(horizon) < 1:
@@ -105,29 +106,43 @@ class RolloutPlanner(Planner):
         self.k = int(k)
         self.horizon = None if horizon is None else int(horizon)
         self.step_limit = int(step_limit)
+        self.replan = bool(replan)
         self.base = ExpertPlanner()
+        self._replan_at: Optional[int] = None   # the step at which the base plans anew
         self.rollouts = 0           # rollouts flown since reset
         self.rollout_steps = 0      # team steps flown in them
         self.last: dict = {}        # the last score's rollouts: {"expert": .., "chosen": ..}
 
     def reset(self, seed: int = 0) -> None:
         self.base.reset(seed)
+        self._replan_at = None
         self.rollouts = self.rollout_steps = 0
 
+    def _sync(self, snap: Snapshot) -> None:
+        """A new plan chosen for this step (``replan``): the base expert forgets its plan."""
+        if self._replan_at is not None and snap.step >= self._replan_at:
+            self.base.reset()
+            self._replan_at = None
+
     def prepare(self, snap: Snapshot, uav_id: int) -> None:
+        self._sync(snap)
         self.base.prepare(snap, uav_id)
 
     # ------------------------------------------------------------------ rollouts
-    def rollout(self, snap: Snapshot, expert: ExpertPlanner, claimed: dict[int, Cell]) -> tuple:
+    def rollout(self, snap: Snapshot, expert: ExpertPlanner, claimed: dict[int, Cell],
+                replan: bool = False) -> tuple:
         """Fly ahead from ``snap`` with the UAVs of ``claimed`` on their claims and the rest of
         the team deciding as ``expert`` (a fork: it is changed). Returns ``(cost, steps,
         reached)``: ``steps`` [steps] flown, ``cost`` those plus the cost-to-go when cut at the
-        horizon, plus ``TIE_WEIGHT`` times the mean shortfall share over the flight."""
+        horizon, plus ``TIE_WEIGHT`` times the mean shortfall share over the flight.
+        ``replan``: the expert makes a new plan at the next step."""
         world = RolloutWorld(snap)
         claims = dict(claimed)
         for j in snap.order:                    # the rest of this step, in the chain
             if j not in claims:
                 claims[j] = expert.decide(snap, j, claims)
+        if replan:
+            expert.reset()
         need0 = max(world.shortfall, 1)
         area = 0.0
         steps = 0
@@ -157,6 +172,7 @@ class RolloutPlanner(Planner):
 
     # ------------------------------------------------------------------- scoring
     def score(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> ActionValues:
+        self._sync(snap)
         base = self.base.score(snap, uav_id, claimed)
         cells = base.cells
         if not cells:
@@ -169,13 +185,22 @@ class RolloutPlanner(Planner):
         if len(top) < 2:                   # nothing to compare: the expert's values
             return ActionValues(uav_id, cells, base.scores,
                                 tuple(f"expert: {r}" for r in base.reasons), self.name)
-        outcome = {}
-        for k in top:
-            outcome[k] = self.rollout(snap, self.base.fork(), {**claimed, uav_id: cells[k]})
-        best = min(top, key=lambda k: (outcome[k][0], top.index(k)))
+        pending = self._replan_at == snap.step + 1
+        plans = (pending,) if pending or not self.replan else (False, True)
+        tried = [(k, p) for k in top for p in plans]        # the expert's own pick first
+        flown = {(k, p): self.rollout(snap, self.base.fork(), {**claimed, uav_id: cells[k]}, p)
+                 for k, p in tried}
+        first = min(tried, key=lambda kp: (flown[kp][0], tried.index(kp)))
+        best, new_plan = first
+        outcome = {k: min((flown[(k, p)], p) for p in plans) for k in top}
+        outcome = {k: o for k, (o, _) in outcome.items()}
+        outcome[best] = flown[first]
+        if new_plan and not pending:
+            self._replan_at = snap.step + 1
         best_cost = outcome[best][0]
-        expert_steps = outcome[top[0]][1]
-        self.last = {"expert": outcome[top[0]], "chosen": outcome[best], "cell": cells[best]}
+        expert_steps = flown[tried[0]][1]
+        self.last = {"expert": flown[tried[0]], "chosen": outcome[best], "cell": cells[best],
+                     "new_plan": new_plan}
         scores = [0.0] * len(cells)
         reasons = list(base.reasons)
         for k in top:
@@ -184,6 +209,8 @@ class RolloutPlanner(Planner):
             scores[k] = q if k == best else min(q, 99.99)
             what = f"tau in {steps} step(s)" if reached else f"{steps} step(s) flown, ~{cost:.0f} to tau"
             rel = "the expert's pick" if k == top[0] else f"expert's pick: {expert_steps}"
+            if k == best and new_plan and not pending:
+                rel += "; then a new plan"
             reasons[k] = f"rollout: {what} ({rel})"
         floor = 0.99 * min(scores[k] for k in top)
         kth = base.scores[top[-1]]
