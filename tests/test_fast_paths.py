@@ -119,6 +119,7 @@ def test_student_q_mapping_clips_and_zeroes_nan(tmp_path):
     class Fixed(StudentPlanner):
         def __init__(self, q):
             self.q, self.watch, self.plan, self.name = q, False, None, "student"
+            self._parts = self._ahead = None     # the whole network: q_values
 
         def q_values(self, inputs):
             return self.q

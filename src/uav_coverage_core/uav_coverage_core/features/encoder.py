@@ -266,12 +266,37 @@ def perimeter_delta(mask: np.ndarray, cells: np.ndarray, radius: int) -> np.ndar
     return (added - removed).astype(np.int64)
 
 
+def spatial_maps(snap: Snapshot, uav_id: int) -> np.ndarray:
+    """The ``(6, G, G)`` float32 spatial input of UAV ``uav_id`` on ``snap`` (the first table
+    of the module docstring); the earlier UAVs' claims do not change it."""
+    if uav_id not in snap.by_id:
+        raise ValueError(f"UAV {uav_id} is not alive in the snapshot (alive: {list(snap.order)})")
+    w, h = snap.width, snap.height
+    g = grid_size(w, h)
+    ego = snap.agent(uav_id)
+    covered = snap.covered.astype(bool)
+    spatial = np.broadcast_to(SPATIAL_PAD[:, None, None], (SPATIAL_CHANNELS, g, g)).copy()
+    maps = np.zeros((SPATIAL_CHANNELS, h, w), dtype=bool)
+    maps[0][footprint_slices(ego.cell, int(ego.radius), w, h)] = True
+    maps[1] = snap.ego_coverage(uav_id)
+    for a in snap.agents:
+        if a.id != uav_id:
+            maps[2][footprint_slices(a.cell, a.radius, w, h)] = True
+    maps[3] = covered
+    maps[4] = frontier_mask(covered, ~snap.obstacles)
+    maps[5] = snap.obstacles
+    spatial[:, :h, :w] = maps
+    return spatial
+
+
 def encode(snap: Snapshot, uav_id: int, claimed: Mapping[int, Cell],
-           plan_steps: Optional[np.ndarray] = None) -> Features:
+           plan_steps: Optional[np.ndarray] = None, *,
+           spatial: Optional[np.ndarray] = None) -> Features:
     """Encode the decision of UAV ``uav_id`` on ``snap``, given the cells the UAVs earlier in
     the decision order have claimed this step (``{uav_id: cell}``, as ``Planner.score`` gets)
     and the candidates' plan costs [steps] (``PlanTracker.costs``, in ``snap.actions`` order;
-    None: no plan, the feature is 0)."""
+    None: no plan, the feature is 0). ``spatial``: ``spatial_maps(snap, uav_id)`` if already
+    made (it is used as is), else they are made here."""
     if uav_id not in snap.by_id:
         raise ValueError(f"UAV {uav_id} is not alive in the snapshot (alive: {list(snap.order)})")
     w, h = snap.width, snap.height
@@ -285,18 +310,8 @@ def encode(snap: Snapshot, uav_id: int, claimed: Mapping[int, Cell],
     free = ~snap.obstacles
     covered = snap.covered.astype(bool)
 
-    # ------------------------------------------------------------------ spatial
-    frontier = frontier_mask(covered, free)
-    spatial = np.broadcast_to(SPATIAL_PAD[:, None, None], (SPATIAL_CHANNELS, g, g)).copy()
-    maps = np.zeros((SPATIAL_CHANNELS, h, w), dtype=bool)
-    maps[0][footprint_slices(ego.cell, r, w, h)] = True
-    maps[1] = snap.ego_coverage(uav_id)
-    for a in others:
-        maps[2][footprint_slices(a.cell, a.radius, w, h)] = True
-    maps[3] = covered
-    maps[4] = frontier
-    maps[5] = snap.obstacles
-    spatial[:, :h, :w] = maps
+    if spatial is None:
+        spatial = spatial_maps(snap, uav_id)
 
     # ------------------------------------------------------------------- agents
     sx, sy = 1.0 / max(w - 1, 1), 1.0 / max(h - 1, 1)

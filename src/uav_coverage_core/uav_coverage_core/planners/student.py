@@ -19,9 +19,10 @@ from typing import Mapping, Optional
 import numpy as np
 import onnxruntime as ort
 
-from ..features.encoder import FEATURE_VERSION, encode
+from ..features.encoder import FEATURE_VERSION, encode, spatial_maps
 from ..features.onnx_io import (DYNAMIC_AXIS_MIN, INPUT_NAMES, META_FEATURE_VERSION,
                                 ONNX_INPUTS, ONNX_OUTPUTS, OUTPUT_NAMES, Q_SCALE, IOSpec)
+from ..features.onnx_split import split_spatial
 from ..world.grid import Cell
 from ..world.snapshot import Snapshot
 from .base import ActionValues, Planner
@@ -119,11 +120,13 @@ class StudentPlanner(Planner):
         self.watch = watch
         self.reloads = 0
         self.last_reload_error: Optional[str] = None
-        self._session, self.metadata, self._key = self._load()
+        self._session, self.metadata, self._key, self._parts = self._load()
+        self._ahead: Optional[tuple] = None   # (snap, uav, model key, pooled) from prepare
         self.plan = PlanTracker()
 
     def reset(self, seed: int = 0) -> None:
         self.plan.reset()
+        self._ahead = None
 
     # ------------------------------------------------------------------ loading
     def _options(self) -> ort.SessionOptions:
@@ -176,7 +179,44 @@ class StudentPlanner(Planner):
         if problem:
             raise StudentModelError(f"student model {path} does not fit this encoder: {problem}; "
                                     "re-export it with `uav-coverage export`")
-        return session, meta, key
+        return session, meta, key, self._split(data, session)
+
+    def _split(self, data: bytes, session: ort.InferenceSession) -> Optional[tuple]:
+        """``(spatial session, head session, pooled name)``: the network cut at its pooled
+        spatial features (``features.onnx_split``), when both parts give the whole network's
+        ``q`` bit for bit on probe batches (zeros, and seeded random ones at two sizes);
+        None (the whole network is run) otherwise."""
+        try:
+            cut = split_spatial(data)
+            if cut is None:
+                return None
+            parts = tuple(ort.InferenceSession(b, self._options(),
+                                               providers=["CPUExecutionProvider"])
+                          for b in (cut.spatial, cut.head)) + (cut.pooled,)
+            rng = np.random.default_rng(0)
+            for n, k, g, fill in ((2, 3, 8, False), (3, 5, 11, True), (5, 9, 16, True)):
+                feeds = probe_inputs(n, k, g)
+                if fill:
+                    feeds = {name: (a if a.dtype == bool else
+                                    rng.random(a.shape, dtype=np.float32))
+                             for name, a in feeds.items()}
+                want = session.run([OUTPUT_NAMES[0]], feeds)[0]
+                if not np.array_equal(self._split_q(parts, feeds, None), want):
+                    return None
+            return parts
+        except Exception:  # noqa: BLE001 - any failure: run the whole network
+            return None
+
+    @staticmethod
+    def _split_q(parts: tuple, feeds: Mapping[str, np.ndarray],
+                 pooled: Optional[np.ndarray]) -> np.ndarray:
+        """``q`` from the two parts; ``pooled``: the spatial part's output if already run."""
+        spatial_part, head, name = parts
+        if pooled is None:
+            pooled = spatial_part.run(None, {"spatial": feeds["spatial"]})[0]
+        inputs = {i.name: (pooled if i.name == name else feeds[i.name])
+                  for i in head.get_inputs()}
+        return head.run([OUTPUT_NAMES[0]], inputs)[0]
 
     def check_reload(self) -> bool:
         """Reload the model if its file changed since it was loaded; True if it did.
@@ -189,7 +229,7 @@ class StudentPlanner(Planner):
         if key == self._key:
             return False
         try:
-            self._session, self.metadata, self._key = self._load()
+            self._session, self.metadata, self._key, self._parts = self._load()
         except StudentModelError as e:
             self._key = key            # retry only when the file changes again
             self.last_reload_error = str(e)
@@ -201,11 +241,13 @@ class StudentPlanner(Planner):
     # ---------------------------------------------------------------- deciding
     @staticmethod
     def encode_inputs(snap: Snapshot, uav_id: int, claimed: Mapping[int, Cell],
-                      plan: Optional[PlanTracker] = None) -> tuple[dict[str, np.ndarray], tuple]:
+                      plan: Optional[PlanTracker] = None,
+                      spatial: Optional[np.ndarray] = None) -> tuple[dict[str, np.ndarray], tuple]:
         """The network's inputs (batch of 1, by ONNX name) and the candidate cells. ``plan``
-        (advanced by this call) gives the ``plan_steps`` feature; None leaves it 0."""
+        (advanced by this call) gives the ``plan_steps`` feature; None leaves it 0.
+        ``spatial``: the UAV's ``spatial_maps`` on ``snap`` if already made."""
         steps = plan.costs(snap, uav_id) if plan is not None else None
-        f = encode(snap, uav_id, claimed, steps)
+        f = encode(snap, uav_id, claimed, steps, spatial=spatial)
         # the batch of one ``collate([f])`` makes (no padding to do), as views without copies
         return {name: getattr(f, name)[None] for name in INPUT_NAMES}, f.cells
 
@@ -215,15 +257,30 @@ class StudentPlanner(Planner):
         return self._session.run([OUTPUT_NAMES[0]], feeds)[0]
 
     def prepare(self, snap: Snapshot, uav_id: int) -> None:
-        """The lane plan advanced (or made) for ``snap``: the costs do not depend on claims,
-        and the tracker keeps its work for the same snapshot."""
+        """What the claims do not change, done ahead for ``snap``: the lane plan advanced (or
+        made; the tracker keeps its work for the same snapshot), and, when the network is
+        split (``features.onnx_split``), the spatial maps and their pooled features (most of
+        the network's time), kept for ``score`` on this very snapshot and UAV."""
         self.plan.costs(snap, uav_id)
+        if self._parts is not None:
+            maps = spatial_maps(snap, uav_id)
+            pooled = self._parts[0].run(None, {"spatial": maps[None]})[0]
+            self._ahead = (snap, uav_id, self._key, maps, pooled)
 
     def score(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> ActionValues:
         if self.watch:
             self.check_reload()
-        inputs, cells = self.encode_inputs(snap, uav_id, claimed, self.plan)
-        q = self.q_values(inputs)[0, :len(cells)].astype(np.float64)
+        ahead = self._ahead               # kept: a decision again (a rejection) reuses it
+        if not (ahead is not None and ahead[0] is snap and ahead[1] == uav_id
+                and ahead[2] == self._key and self._parts is not None):
+            ahead = None
+        inputs, cells = self.encode_inputs(snap, uav_id, claimed, self.plan,
+                                           None if ahead is None else ahead[3])
+        if self._parts is None:
+            q = self.q_values(inputs)
+        else:
+            q = self._split_q(self._parts, inputs, None if ahead is None else ahead[4])
+        q = q[0, :len(cells)].astype(np.float64)
         # NaN -> 0, then clipped to [0, 1] (+-inf -> 1 / 0), scaled to [0, 100]
         scores = np.where(np.isnan(q), 0.0, np.clip(q, 0.0, 1.0)) * Q_SCALE
         return ActionValues(uav_id, tuple(cells), tuple(scores.tolist()),
