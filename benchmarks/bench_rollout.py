@@ -16,7 +16,7 @@ whole mission); several values fly several variants. The cost per decision [ms] 
 decision time over the UAVs deciding (medians of the missions' medians).
 
     nice -n 19 .venv/bin/python benchmarks/bench_rollout.py --table3 --starts 20 \
-        [--general --missions 5] [--collect 10] [--k 4] [--horizon 40] [--json OUT]
+        [--general --missions 5] [--collect 10] [--k 4] [--horizon 40] [--budget 0] [--json OUT]
 """
 from __future__ import annotations
 
@@ -32,19 +32,22 @@ import numpy as np
 from uav_coverage_core.bench.common import Method, TEACHER, geomean, job, run_jobs
 from uav_coverage_core.bench.general import GeneralConfig, general_scenarios, summarise
 from uav_coverage_core.planners.registry import PLANNERS, register
-from uav_coverage_core.planners.rollout import DEFAULT_HORIZON, DEFAULT_K, RolloutPlanner
+from uav_coverage_core.planners.rollout import (DEFAULT_BUDGET, DEFAULT_HORIZON, DEFAULT_K,
+                                                RolloutPlanner)
 from uav_coverage_core.scenario.table3 import TABLE3
 
 
-def variants(ks: list[int], horizons: list[int]) -> list[Method]:
-    """The teacher (expert) and one registered rollout planner per (k, horizon)."""
+def variants(ks: list[int], horizons: list[int], budgets: list[int]) -> list[Method]:
+    """The teacher (expert) and one registered rollout planner per (k, horizon, budget)."""
     out = [Method(TEACHER, "expert", label="expert")]
     for k in ks:
         for h in horizons:
-            name = f"rollout_k{k}_h{h or 'all'}"
-            if name not in PLANNERS:   # registered before the pool forks: workers have it
-                register(name, functools.partial(RolloutPlanner, k=k, horizon=h or None))
-            out.append(Method(name, name))
+            for b in budgets:
+                name = f"rollout_k{k}_h{h or 'all'}" + (f"_b{b}" if b else "")
+                if name not in PLANNERS:   # registered before the pool forks: workers have it
+                    register(name, functools.partial(RolloutPlanner, k=k, horizon=h or None,
+                                                     budget=b or None))
+                out.append(Method(name, name))
     return out
 
 
@@ -110,18 +113,24 @@ def collect_estimate(teacher: str, sample: int, episodes: int = 300, jobs: int =
 
     cfg = CollectConfig(teacher=teacher)
     idx = sorted({int(i) for i in np.linspace(0, episodes - 1, sample)})
-    walls, decisions = [], []
+    walls, cpus, decisions = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         for i in idx:
+            c0 = time.process_time()
             data = record_episode(cfg, i, tmp)
+            cpus.append(time.process_time() - c0)     # this process's own CPU [s]
             walls.append(data["wall_s"])
             decisions.append(data["decisions"])
             print(f"  episode {i}: {data['uavs']} UAVs, {data['steps_run']} steps, "
-                  f"{data['decisions']} decisions, {data['wall_s']:.1f} s", file=sys.stderr)
-    mean = float(np.mean(walls))
-    return {"teacher": teacher, "episodes_measured": idx, "wall_s": walls,
-            "mean_episode_s": mean, "ms_per_decision": 1e3 * sum(walls) / max(sum(decisions), 1),
-            "estimate_s": mean * episodes / jobs, "episodes": episodes, "jobs": jobs}
+                  f"{data['decisions']} decisions, {data['wall_s']:.1f} s wall, "
+                  f"{cpus[-1]:.1f} s CPU", file=sys.stderr)
+    mean, mean_cpu = float(np.mean(walls)), float(np.mean(cpus))
+    return {"teacher": teacher, "episodes_measured": idx, "wall_s": walls, "cpu_s": cpus,
+            "decisions": decisions, "mean_episode_s": mean, "mean_episode_cpu_s": mean_cpu,
+            "ms_per_decision": 1e3 * sum(walls) / max(sum(decisions), 1),
+            "cpu_ms_per_decision": 1e3 * sum(cpus) / max(sum(decisions), 1),
+            "estimate_s": mean * episodes / jobs, "estimate_cpu_s": mean_cpu * episodes / jobs,
+            "episodes": episodes, "jobs": jobs}
 
 
 def main(argv=None) -> int:
@@ -138,13 +147,15 @@ def main(argv=None) -> int:
     ap.add_argument("--k", type=int, nargs="+", default=[DEFAULT_K], help="candidates rolled out")
     ap.add_argument("--horizon", type=int, nargs="+", default=[DEFAULT_HORIZON],
                     help="rollout horizon [steps]; 0: the whole mission")
+    ap.add_argument("--budget", type=int, nargs="+", default=[DEFAULT_BUDGET or 0],
+                    help="UAV decisions a rollout may take (horizon <= budget // UAVs); 0: none")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", metavar="OUT", help="write every figure to this JSON file")
     args = ap.parse_args(argv)
     if not (args.table3 or args.general or args.collect):
         ap.error("nothing to do: give --table3, --general and/or --collect N")
-    methods = variants(args.k, args.horizon)
-    out: dict = {"k": args.k, "horizon": args.horizon}
+    methods = variants(args.k, args.horizon, args.budget)
+    out: dict = {"k": args.k, "horizon": args.horizon, "budget": args.budget}
     if args.table3:
         out["table3"] = t = table3(methods, args.starts, args.workers)
         for ri, d in t["rows"].items():
@@ -166,9 +177,11 @@ def main(argv=None) -> int:
     if args.collect:
         name = methods[-1].name
         out["collect"] = c = collect_estimate(name, args.collect)
-        print(f"collect {name}: {c['mean_episode_s']:.1f} s an episode (mean of "
-              f"{len(c['wall_s'])}), {c['ms_per_decision']:.0f} ms a decision; 300 episodes on "
-              f"2 jobs ~ {c['estimate_s'] / 60:.0f} min")
+        print(f"collect {name}: {c['mean_episode_s']:.1f} s wall / {c['mean_episode_cpu_s']:.1f} s "
+              f"CPU an episode (mean of {len(c['wall_s'])}), {c['ms_per_decision']:.0f} ms wall / "
+              f"{c['cpu_ms_per_decision']:.0f} ms CPU a decision (greedy's flight included); "
+              f"300 episodes on 2 jobs ~ {c['estimate_s'] / 60:.0f} min wall here, "
+              f"{c['estimate_cpu_s'] / 60:.0f} min on two free cores")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(out, f, indent=1, default=str)

@@ -2,6 +2,7 @@
 never slower than the expert where its model of the world is the world (by construction)."""
 import math
 
+import numpy as np
 import pytest
 
 from uav_coverage_core.bags import iter_decisions, read_mission
@@ -10,10 +11,11 @@ from uav_coverage_core.cli.run_checks import check_ros_policy
 from uav_coverage_core.planners.base import blocked_cells, choose, decide_team
 from uav_coverage_core.planners.expert import ExpertPlanner
 from uav_coverage_core.planners.registry import make_planner, planner_names
-from uav_coverage_core.planners.rollout import RolloutPlanner
+from uav_coverage_core.planners.rollout import RolloutPlanner, scenario_threshold
 from uav_coverage_core.runner.collect import CollectConfig, collect, episode_dir
 from uav_coverage_core.runner.headless import audit, run_mission
 from uav_coverage_core.scenario.model import Scenario, UavSpec
+from uav_coverage_core.scenario.table3 import TABLE3
 from uav_coverage_core.world.msg_codec import snapshot_roundtrip
 from uav_coverage_core.world.world import World
 
@@ -28,6 +30,11 @@ def mission(seed, side=10, radii=(1, 1), **kw):
 def steps(result):
     s = result.world.steps_to_threshold()
     return s if s is not None else result.scenario.max_steps
+
+
+def test_threshold_read_back_as_the_scenario_gave_it():
+    assert scenario_threshold(float(np.float32(0.99))) == 0.99
+    assert scenario_threshold(0.95) == 0.95
 
 
 def test_registered_and_parameters_checked():
@@ -75,11 +82,12 @@ def test_every_candidate_scored_in_range_with_a_reason():
     assert result.world.reached and seen > 0
 
 
-@pytest.mark.parametrize("seed", [0, 1])
-def test_the_expert_picks_rollout_is_the_experts_own_flight(seed):
+@pytest.mark.parametrize("sc", [mission(0, radii=(1, 2)), mission(1, radii=(1, 2)),
+                                TABLE3[1].scenario(0)], ids=["small0", "small1", "table3-1-0"])
+def test_the_expert_picks_rollout_is_the_experts_own_flight(sc):
     """The model is exact here: rolling the expert's own first pick out to the end gives the
-    steps the expert flies in the real world."""
-    sc = mission(seed, radii=(1, 2))
+    steps the expert flies in the real world (Table III row 1 at seed 0 reaches tau = 0.99 with
+    exactly 594 of 600 cells: the state carries tau as float32, 0.99000001)."""
     expert = run_mission(sc, ExpertPlanner())
     planner = RolloutPlanner(k=3, horizon=None)
     planner.reset(sc.seed)

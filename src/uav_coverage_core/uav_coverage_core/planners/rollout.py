@@ -38,9 +38,21 @@ from .base import ActionValues, Planner, blocked_cells
 from .expert import ExpertPlanner
 
 DEFAULT_K = 4            # candidates rolled out per decision
-DEFAULT_HORIZON = 40     # [steps] a rollout flies at most; then the plan's cost-to-go
+DEFAULT_HORIZON = 60     # [steps] a rollout flies at most (Table III missions: all of it)
 DEFAULT_REPLAN = False   # True: also roll each candidate out with a new plan at the next step
+DEFAULT_BUDGET = None    # UAV decisions a rollout may take: horizon <= budget // UAVs
 TIE_WEIGHT = 0.5         # < 1: the shortfall-area tie-break never outweighs one step
+
+
+def scenario_threshold(tau: float) -> float:
+    """The scenario's tau from a snapshot's (the state message carries it as float32, e.g.
+    0.99 as 0.99000001): the shortest decimal with the same float32, so that C >= tau is
+    tested as the world tests it."""
+    for digits in range(1, 10):
+        t = round(float(tau), digits)
+        if np.float32(t) == np.float32(tau):
+            return t
+    return float(tau)
 
 
 class RolloutWorld:
@@ -55,7 +67,14 @@ class RolloutWorld:
         self.cells = {a.id: a.cell for a in snap.agents}
         self.radii = {a.id: a.radius for a in snap.agents}
         n_free = int(np.count_nonzero(self.free))
-        self.need = math.ceil(snap.threshold * n_free - 1e-9)   # covered free cells for tau
+        tau = scenario_threshold(snap.threshold)
+        # the fewest covered free cells with C >= tau, as the world tests it (count / free)
+        need = math.ceil(tau * n_free)
+        while need > 0 and (need - 1) / max(n_free, 1) >= tau:
+            need -= 1
+        while need < n_free and need / max(n_free, 1) < tau:
+            need += 1
+        self.need = need
         self.count = int(np.count_nonzero(self.covered & self.free))
 
     @property
@@ -98,7 +117,8 @@ class RolloutPlanner(Planner):
     name = "rollout"
 
     def __init__(self, k: int = DEFAULT_K, horizon: Optional[int] = DEFAULT_HORIZON,
-                 step_limit: int = 300, replan: bool = DEFAULT_REPLAN):
+                 step_limit: int = 300, replan: bool = DEFAULT_REPLAN,
+                 budget: Optional[int] = DEFAULT_BUDGET):
         if int(k) < 1:
             raise ValueError(f"k must be >= 1, got {k}")
         if horizon is not None and int(horizon) < 1:
@@ -106,7 +126,10 @@ class RolloutPlanner(Planner):
         self.k = int(k)
         self.horizon = None if horizon is None else int(horizon)
         self.step_limit = int(step_limit)
+        if budget is not None and int(budget) < 1:
+            raise ValueError(f"budget must be >= 1 UAV decision (or None), got {budget}")
         self.replan = bool(replan)
+        self.budget = None if budget is None else int(budget)
         self.base = ExpertPlanner()
         self._replan_at: Optional[int] = None   # the step at which the base plans anew
         self.rollouts = 0           # rollouts flown since reset
@@ -144,6 +167,9 @@ class RolloutPlanner(Planner):
         if replan:
             expert.reset()
         need0 = max(world.shortfall, 1)
+        horizon = self.horizon
+        if self.budget is not None:     # at most ``budget`` UAV decisions a rollout
+            horizon = max(1, min(horizon or self.budget, self.budget // max(len(snap.order), 1)))
         area = 0.0
         steps = 0
         moves = claims
@@ -154,7 +180,7 @@ class RolloutPlanner(Planner):
             area += world.shortfall / need0
             if world.shortfall == 0 or world.step >= self.step_limit:
                 break
-            if self.horizon is not None and steps >= self.horizon:
+            if horizon is not None and steps >= horizon:
                 break
             nxt = world.snapshot()
             moves = {}
