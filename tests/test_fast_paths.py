@@ -246,3 +246,25 @@ def test_obstacle_feature_is_an_obstacle_on_the_cell_or_next_to_it():
             f = encode(snap, uid, {})
             want = [float(_box(snap.obstacles, x, y, 1).any()) for x, y in f.cells]
             assert f.actions[:, 12].tolist() == want
+
+
+def test_one_encoding_ahead_serves_every_set_of_claims():
+    """``encode_ahead`` once, ``finish`` with several claims: each equals ``encode`` with
+    those claims, and the ahead part is left as it was (a decision again reuses it)."""
+    from uav_coverage_core.features.encoder import encode_ahead, finish
+
+    uavs = (UavSpec(0, 2, (6, 5)), UavSpec(1, 1, (4, 4)), UavSpec(2, 3, (9, 7)),
+            UavSpec(3, 1, (14, 2)))
+    snap = World(Scenario("ahead", 0, 18, 12, uavs, max_steps=9,
+                          static_obstacles=((7, 3), (8, 8)))).snapshot()
+    steps = np.arange(len(snap.actions(0)), dtype=float) % 4
+    ahead = encode_ahead(snap, 0, steps)
+    before = ahead.features.actions.copy()
+    for claimed in ({}, {1: (5, 5)}, {1: (5, 5), 2: (7, 6)}, {3: (13, 3), 2: (8, 6)}):
+        got, want = finish(ahead, claimed), encode(snap, 0, claimed, steps)
+        for name in INPUT_NAMES:
+            assert getattr(got, name).tobytes() == getattr(want, name).tobytes(), name
+        assert (got.cells, got.stay_index, got.coverage) == (want.cells, want.stay_index,
+                                                            want.coverage)
+    assert np.array_equal(ahead.features.actions, before)
+    assert before[:, 5].sum() == 0 and finish(ahead, {1: (5, 5)}).actions[:, 5].sum() == 1

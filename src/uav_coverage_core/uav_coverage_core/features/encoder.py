@@ -85,7 +85,7 @@ Global ``(6,)`` float32 (eq. 16):
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Mapping, Optional
 
 import numpy as np
@@ -237,9 +237,15 @@ def perimeter_delta(mask: np.ndarray, cells: np.ndarray, radius: int) -> np.ndar
     the grid's edge. Removing the box drops the boundary edges of its True cells and adds the
     edges between its True cells and the True cells just outside it. Computed on the window
     of the boxes (``_window``) and a margin of one cell (False outside the grid)."""
+    return _perimeter_and_counts(mask, cells, radius)[0]
+
+
+def _perimeter_and_counts(mask: np.ndarray, cells, radius: int):
+    """``(perimeter_delta, the True cells of mask in each box)`` from the same window (the
+    counts are ``_window_box_sums([mask], cells, radius)[0]``)."""
     cells = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
     if not len(cells):
-        return np.zeros(0, dtype=np.int64)
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int32)
     h, w = mask.shape
     wx0, wx1, wy0, wy1 = _window(cells, radius, w, h)
     ch, cw = wy1 - wy0, wx1 - wx0
@@ -248,9 +254,9 @@ def perimeter_delta(mask: np.ndarray, cells: np.ndarray, radius: int) -> np.ndar
     sub[ya - wy0 + 1:yb - wy0 + 1, xa - wx0 + 1:xb - wx0 + 1] = mask[ya:yb, xa:xb]
     m = sub[1:-1, 1:-1]
     inner = sub[:-2, 1:-1] + sub[2:, 1:-1] + sub[1:-1, :-2] + sub[1:-1, 2:]
-    own = _tables(((4 - inner) * m)[None])                  # boundary edges per cell
+    own = _tables(np.stack([(4 - inner) * m, m]))           # boundary edges, cells
     local = cells - np.array([wx0, wy0])
-    removed = _box_sums(own, local, radius)[0]
+    removed, counts = _box_sums(own, local, radius)
     hpair = sub[1:-1, :-1] & sub[1:-1, 1:]                  # [:, x]: (x-1, x) both True
     vpair = sub[:-1, 1:-1] & sub[1:, 1:-1]                  # [y, :]: (y-1, y) both True
     col = np.zeros((ch + 1, cw + 1), dtype=np.int32)
@@ -263,7 +269,7 @@ def perimeter_delta(mask: np.ndarray, cells: np.ndarray, radius: int) -> np.ndar
     y1 = np.minimum(local[:, 1] + radius + 1, ch)
     added = (col[y1, x0] - col[y0, x0] + col[y1, x1] - col[y0, x1]
              + row[y0, x1] - row[y0, x0] + row[y1, x1] - row[y1, x0])
-    return (added - removed).astype(np.int64)
+    return (added - removed).astype(np.int64), counts
 
 
 def spatial_maps(snap: Snapshot, uav_id: int) -> np.ndarray:
@@ -296,22 +302,38 @@ def encode(snap: Snapshot, uav_id: int, claimed: Mapping[int, Cell],
     the decision order have claimed this step (``{uav_id: cell}``, as ``Planner.score`` gets)
     and the candidates' plan costs [steps] (``PlanTracker.costs``, in ``snap.actions`` order;
     None: no plan, the feature is 0). ``spatial``: ``spatial_maps(snap, uav_id)`` if already
-    made (it is used as is), else they are made here."""
+    made (it is used as is), else they are made here. ``finish(encode_ahead(...), claimed)``."""
+    return finish(encode_ahead(snap, uav_id, plan_steps, spatial=spatial), claimed)
+
+
+@dataclass(frozen=True)
+class Ahead:
+    """``encode`` before the claims: every feature but actions 5, 6, 7, 10 and 14 (``finish``
+    adds those; it does not change this object, so one ``Ahead`` serves several claims)."""
+
+    snap: Snapshot
+    uav_id: int
+    features: Features       # actions 5, 6, 7, 10, 14 still 0
+    todo: np.ndarray         # (H, W) free & uncovered
+    c: np.ndarray            # (K, 2) int64 candidate cells
+
+
+def encode_ahead(snap: Snapshot, uav_id: int, plan_steps: Optional[np.ndarray] = None, *,
+                 spatial: Optional[np.ndarray] = None) -> Ahead:
+    """The part of ``encode`` the claims do not change (arguments as ``encode``)."""
     if uav_id not in snap.by_id:
         raise ValueError(f"UAV {uav_id} is not alive in the snapshot (alive: {list(snap.order)})")
+    if spatial is None:
+        spatial = spatial_maps(snap, uav_id)
     w, h = snap.width, snap.height
     g = grid_size(w, h)
     ego = snap.agent(uav_id)
     r = int(ego.radius)
     r1 = max(r, 1)
     area = float((2 * r + 1) ** 2)
-    claimed = {int(k): (int(c[0]), int(c[1])) for k, c in claimed.items() if int(k) != uav_id}
     others = [a for a in snap.agents if a.id != uav_id]
     free = ~snap.obstacles
     covered = snap.covered.astype(bool)
-
-    if spatial is None:
-        spatial = spatial_maps(snap, uav_id)
 
     # ------------------------------------------------------------------- agents
     sx, sy = 1.0 / max(w - 1, 1), 1.0 / max(h - 1, 1)
@@ -336,14 +358,6 @@ def encode(snap: Snapshot, uav_id: int, claimed: Mapping[int, Cell],
     act[:, 2] = (c[:, 0] - ego.cell[0]) / r1
     act[:, 3] = (c[:, 1] - ego.cell[1]) / r1
     act[:, 4] = (c[:, 0] == ego.cell[0]) & (c[:, 1] == ego.cell[1])
-    claimed_set = set(claimed.values())
-    undecided = {a.cell for a in others if a.id not in claimed}
-    act[:, 5] = [cell in claimed_set for cell in cells]
-    act[:, 6] = [cell in undecided for cell in cells]
-    nxt = [claimed.get(a.id, a.cell) for a in others]
-    if nxt:
-        d_uav = _cheb_to_nearest(c, np.asarray(nxt, dtype=np.int64))
-        act[:, 7] = d_uav <= 1
     if plan_steps is not None:
         plan_steps = np.asarray(plan_steps, dtype=np.float64)
         if plan_steps.shape != (k,):
@@ -356,22 +370,14 @@ def encode(snap: Snapshot, uav_id: int, claimed: Mapping[int, Cell],
         shift = max(cheapest - PLAN_SHIFT_TO, 0.0)
         act[:, 8] = np.clip((plan_steps - shift) / PLAN_NORM, 0.0, 1.0)
     todo = free & ~covered
-    claimed_fp = np.zeros_like(todo)
-    for j, cell in claimed.items():
-        if j in snap.by_id:
-            claimed_fp[footprint_slices(cell, snap.by_id[j].radius, w, h)] = True
-    new = todo & ~claimed_fp
-    n_todo, n_unclaimed, n_free, n_cov = _window_box_sums([todo, new, free, free & covered],
-                                                          c, r)
+    n_todo, n_free, n_cov = _window_box_sums([todo, free, free & covered], c, r)
     act[:, 9] = n_todo / area
-    act[:, 10] = n_unclaimed / area
     act[:, 11] = np.where(n_free > 0, n_cov / np.maximum(n_free, 1), 0.0)
     x0, x1, y0, y1 = _window(c, 1, w, h)
     if snap.obstacles[y0:y1, x0:x1].any():     # else no candidate is next to an obstacle
         act[:, 12] = _window_box_sums([snap.obstacles], c, 1)[0] > 0
     if todo.any():
         act[:, 13] = _nearest_distance(_tables(todo[None]), c, max(w, h)) / g
-    act[:, 14] = perimeter_delta(new, c, r) / (4.0 * (2 * r + 1))
 
     # ------------------------------------------------------------------- global
     coverage = float(snap.coverage)
@@ -379,8 +385,35 @@ def encode(snap: Snapshot, uav_id: int, claimed: Mapping[int, Cell],
                        r / RADIUS_NORM, float(snap.obstacles.sum()) / (w * h)], dtype=np.float32)
 
     stay = next((i for i, cell in enumerate(cells) if cell == ego.cell), -1)
-    return Features(spatial=spatial, agents=agents,
-                    agent_mask=np.ones(len(agents), dtype=bool), actions=act,
-                    action_mask=np.ones(k, dtype=bool), global_ctx=glob,
-                    cells=tuple(zip(c[:, 0].tolist(), c[:, 1].tolist())), stay_index=stay,
-                    coverage=coverage)
+    f = Features(spatial=spatial, agents=agents, agent_mask=np.ones(len(agents), dtype=bool),
+                 actions=act, action_mask=np.ones(k, dtype=bool), global_ctx=glob,
+                 cells=tuple(zip(c[:, 0].tolist(), c[:, 1].tolist())), stay_index=stay,
+                 coverage=coverage)
+    return Ahead(snap, uav_id, f, todo, c)
+
+
+def finish(ahead: Ahead, claimed: Mapping[int, Cell]) -> Features:
+    """``ahead``'s features with the claims' (actions 5, 6, 7, 10 and 14, see the tables)."""
+    snap, uav_id, c, cells = ahead.snap, ahead.uav_id, ahead.c, ahead.features.cells
+    w, h = snap.width, snap.height
+    r = int(snap.agent(uav_id).radius)
+    claimed = {int(j): (int(x), int(y)) for j, (x, y) in claimed.items() if int(j) != uav_id}
+    others = [a for a in snap.agents if a.id != uav_id]
+    act = ahead.features.actions.copy()
+    claimed_set = set(claimed.values())
+    undecided = {a.cell for a in others if a.id not in claimed}
+    act[:, 5] = [cell in claimed_set for cell in cells]
+    act[:, 6] = [cell in undecided for cell in cells]
+    nxt = [claimed.get(a.id, a.cell) for a in others]
+    if nxt:
+        d_uav = _cheb_to_nearest(c, np.asarray(nxt, dtype=np.int64))
+        act[:, 7] = d_uav <= 1
+    claimed_fp = np.zeros_like(ahead.todo)
+    for j, cell in claimed.items():
+        if j in snap.by_id:
+            claimed_fp[footprint_slices(cell, snap.by_id[j].radius, w, h)] = True
+    new = ahead.todo & ~claimed_fp
+    delta, n_unclaimed = _perimeter_and_counts(new, c, r)
+    act[:, 10] = n_unclaimed / float((2 * r + 1) ** 2)
+    act[:, 14] = delta / (4.0 * (2 * r + 1))
+    return replace(ahead.features, actions=act)

@@ -19,7 +19,7 @@ from typing import Mapping, Optional
 import numpy as np
 import onnxruntime as ort
 
-from ..features.encoder import FEATURE_VERSION, encode, spatial_maps
+from ..features.encoder import FEATURE_VERSION, encode, encode_ahead, finish
 from ..features.onnx_io import (DYNAMIC_AXIS_MIN, INPUT_NAMES, META_FEATURE_VERSION,
                                 ONNX_INPUTS, ONNX_OUTPUTS, OUTPUT_NAMES, Q_SCALE, IOSpec)
 from ..features.onnx_split import split_spatial
@@ -241,13 +241,11 @@ class StudentPlanner(Planner):
     # ---------------------------------------------------------------- deciding
     @staticmethod
     def encode_inputs(snap: Snapshot, uav_id: int, claimed: Mapping[int, Cell],
-                      plan: Optional[PlanTracker] = None,
-                      spatial: Optional[np.ndarray] = None) -> tuple[dict[str, np.ndarray], tuple]:
+                      plan: Optional[PlanTracker] = None) -> tuple[dict[str, np.ndarray], tuple]:
         """The network's inputs (batch of 1, by ONNX name) and the candidate cells. ``plan``
-        (advanced by this call) gives the ``plan_steps`` feature; None leaves it 0.
-        ``spatial``: the UAV's ``spatial_maps`` on ``snap`` if already made."""
+        (advanced by this call) gives the ``plan_steps`` feature; None leaves it 0."""
         steps = plan.costs(snap, uav_id) if plan is not None else None
-        f = encode(snap, uav_id, claimed, steps, spatial=spatial)
+        f = encode(snap, uav_id, claimed, steps)
         # the batch of one ``collate([f])`` makes (no padding to do), as views without copies
         return {name: getattr(f, name)[None] for name in INPUT_NAMES}, f.cells
 
@@ -259,13 +257,14 @@ class StudentPlanner(Planner):
     def prepare(self, snap: Snapshot, uav_id: int) -> None:
         """What the claims do not change, done ahead for ``snap``: the lane plan advanced (or
         made; the tracker keeps its work for the same snapshot), and, when the network is
-        split (``features.onnx_split``), the spatial maps and their pooled features (most of
-        the network's time), kept for ``score`` on this very snapshot and UAV."""
-        self.plan.costs(snap, uav_id)
+        split (``features.onnx_split``), the encoding but the claims' features
+        (``encoder.encode_ahead``) and the pooled spatial features (most of the network's
+        time), kept for ``score`` on this very snapshot and UAV."""
+        steps = self.plan.costs(snap, uav_id)
         if self._parts is not None:
-            maps = spatial_maps(snap, uav_id)
-            pooled = self._parts[0].run(None, {"spatial": maps[None]})[0]
-            self._ahead = (snap, uav_id, self._key, maps, pooled)
+            ahead = encode_ahead(snap, uav_id, steps)
+            pooled = self._parts[0].run(None, {"spatial": ahead.features.spatial[None]})[0]
+            self._ahead = (snap, uav_id, self._key, ahead, pooled)
 
     def score(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> ActionValues:
         if self.watch:
@@ -274,8 +273,11 @@ class StudentPlanner(Planner):
         if not (ahead is not None and ahead[0] is snap and ahead[1] == uav_id
                 and ahead[2] == self._key and self._parts is not None):
             ahead = None
-        inputs, cells = self.encode_inputs(snap, uav_id, claimed, self.plan,
-                                           None if ahead is None else ahead[3])
+        if ahead is None:
+            inputs, cells = self.encode_inputs(snap, uav_id, claimed, self.plan)
+        else:
+            f = finish(ahead[3], claimed)
+            inputs, cells = {name: getattr(f, name)[None] for name in INPUT_NAMES}, f.cells
         if self._parts is None:
             q = self.q_values(inputs)
         else:
