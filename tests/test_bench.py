@@ -272,6 +272,8 @@ def test_latency_json_prints_one_object():
         assert not case["replanned"]         # a kept plan: decision_ms holds no fresh plan
         assert case["decision_ms"] > case["onnx_ms"] * 0.5 and case["plan_update_ms"] > 0
         assert case["plan_ms"] > case["plan_update_ms"]
+        # done ahead (plan, maps, the conv part of the split network), the rest is short
+        assert case["prepare_ms"] > 0 and case["after_prepare_ms"] < case["decision_ms"]
     assert {"decision_ms_max", "large_decision_ms_max"} <= set(data["targets"])
     shipped = CORE.parents[1] / "models" / "student.onnx"
     assert data["model"] == (str(shipped) if shipped.exists() else "untrained")

@@ -14,8 +14,14 @@ whole decision again at G = 60, N = 12 (``large``).
   decision_ms     median ``StudentPlanner.score`` on the next step's snapshot with the plan of
                   the step before: file check, plan update, encode, run, map to Q [ms]
   replanned       True if that next step made a new plan (then decision_ms holds a plan_ms)
+  prepare_ms      median ``StudentPlanner.prepare`` on that snapshot: the claim-free part a
+                  chained policy node does while it waits for the UAVs ahead (plan update,
+                  spatial maps, the network's conv part when it is split) [ms]
+  after_prepare_ms  median ``score`` after that ``prepare``: what is left once the claims are
+                  in (encoding, the network's head, map to Q) [ms]
   large           the same figures but torch's at G = 60, N = 12 (``grid``, ``agents``,
-                  ``actions``, onnx_ms, encode_ms, plan_update_ms, plan_ms, decision_ms)
+                  ``actions``, onnx_ms, encode_ms, plan_update_ms, plan_ms, decision_ms,
+                  prepare_ms, after_prepare_ms)
   model           the file timed, or ``"untrained"`` (a fresh export of the default config)
   model_bytes, params, grid, agents, actions, runs, targets (ONNX <= 1.5 ms, >= 2x; the
   whole decision <= 1.5 ms at G = 35 and <= 6 ms at G = 60) and versions.
@@ -127,10 +133,19 @@ def _whole_decision(planner, grid: int, agents: int, runs: int, warmup: int) -> 
 
     decision_ms = _median_ms(lambda: planner.score(later, uav, later_claimed), runs, warmup,
                              fresh_planner)
+    prepare_ms = _median_ms(lambda: planner.prepare(later, uav), runs, warmup, fresh_planner)
+
+    def prepared_planner():
+        fresh_planner()
+        planner.prepare(later, uav)
+
+    after_ms = _median_ms(lambda: planner.score(later, uav, later_claimed), runs, warmup,
+                          prepared_planner)
     # a fresh lane plan: once per mission and per replan (a join, a failure, ...)
     plan_ms = _median_ms(lambda: PlanTracker().costs(snap, uav), max(runs // 20, 3), 1)
     return {"encode_ms": round(encode_ms, 4), "plan_update_ms": round(plan_update_ms, 4),
             "plan_ms": round(plan_ms, 4), "decision_ms": round(decision_ms, 4),
+            "prepare_ms": round(prepare_ms, 4), "after_prepare_ms": round(after_ms, 4),
             "replanned": bool(replanned), "actions": len(snap.actions(uav))}
 
 

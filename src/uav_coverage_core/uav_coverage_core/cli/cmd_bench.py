@@ -210,14 +210,16 @@ def _latency(args, model) -> int:
               f"({data['model']}): ONNX Runtime {data['onnx_ms']:.3f} ms, torch eager "
               f"{data['torch_ms']:.3f} ms ({data['speedup']:.2f}x); encoding "
               f"{data['encode_ms']:.3f} ms; plan update {data['plan_update_ms']:.3f} ms; "
-              f"whole decision {data['decision_ms']:.3f} ms; "
+              f"whole decision {data['decision_ms']:.3f} ms (prepared ahead "
+              f"{data['prepare_ms']:.3f} ms, then {data['after_prepare_ms']:.3f} ms); "
               f"model {data['model_bytes'] / 1e6:.2f} MB")
         big = data.get("large")
         if big:
             print(f"at G={big['grid']}, N={big['agents']}, K={big['actions']}: ONNX Runtime "
                   f"{big['onnx_ms']:.3f} ms; encoding {big['encode_ms']:.3f} ms; plan update "
                   f"{big['plan_update_ms']:.3f} ms; whole decision {big['decision_ms']:.3f} "
-                  f"ms; a fresh lane plan {big['plan_ms']:.1f} ms")
+                  f"ms (prepared ahead {big['prepare_ms']:.3f} ms, then "
+                  f"{big['after_prepare_ms']:.3f} ms); a fresh lane plan {big['plan_ms']:.1f} ms")
         if data.get("note"):
             print("note: " + data["note"])
     return 0
