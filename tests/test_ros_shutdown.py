@@ -7,6 +7,7 @@ The nodes are started in process groups of their own with SIGINT *not* ignored (
 reason)."""
 import signal
 import time
+from pathlib import Path
 
 import pytest
 
@@ -91,3 +92,37 @@ def test_a_second_sigint_during_cleanup_exits_0_without_a_traceback(case, env, t
         assert (tmp_path / "bag" / "metadata.yaml").is_file()   # the bag was closed
     if case == "teacher":
         assert list((tmp_path / "tbags").glob("*/metadata.yaml"))
+
+
+def importing_the_node(pid: int) -> bool:
+    """The interpreter is up and the node's module is being imported: an extension module of
+    the venv (rclpy's, numpy's) is mapped. The entry point itself loads none."""
+    try:
+        maps = Path(f"/proc/{pid}/maps").read_text().splitlines()
+    except OSError:
+        return False
+    return any("site-packages" in line and ".so" in line for line in maps)
+
+
+@pytest.mark.parametrize("case", ["policy", "sim", "teacher"])
+def test_a_sigint_while_the_node_is_still_importing_exits_0_without_a_traceback(case, env,
+                                                                                 tmp_path):
+    """Ctrl-C right after ``ros2 launch`` (or a launch stopped while its nodes come up): the
+    node is still importing rclpy, numpy, onnxruntime, the core; it ends with one line and 0,
+    not a KeyboardInterrupt traceback and -2 ("process has died")."""
+    pkg, exe, ns, params, ready = CASES[case]
+    cmd = node_command(pkg, exe, env=env, namespace=ns, params=params(tmp_path))
+    proc = NodeProcess(case, cmd, tmp_path / f"{case}.log").start(env)
+    try:
+        end = time.monotonic() + 10
+        while not importing_the_node(proc.popen.pid) and time.monotonic() < end:
+            time.sleep(0.002)
+        proc.signal(signal.SIGINT)
+        rc = proc.popen.wait(timeout=30)
+    finally:
+        proc.signal(signal.SIGKILL)
+    text = proc.log.read_text(errors="replace")
+    assert ready not in text, f"{case}: the SIGINT came only after the start:\n{text[-2000:]}"
+    assert rc == 0, f"{case}: exit {rc}\n{text[-3000:]}"
+    assert "Traceback" not in text and "KeyboardInterrupt" not in text, text[-3000:]
+    assert "interrupted while starting" in text

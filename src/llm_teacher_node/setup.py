@@ -31,7 +31,7 @@ setup(
     python_requires=">=3.11",
     entry_points={
         "console_scripts": [
-            "teacher_node = llm_teacher_node.teacher_node:main",
+            "teacher_node = llm_teacher_node.entry:teacher_node",
         ],
     },
 )

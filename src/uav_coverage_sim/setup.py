@@ -31,8 +31,8 @@ setup(
     python_requires=">=3.11",
     entry_points={
         "console_scripts": [
-            "sim_node = uav_coverage_sim.sim_node:main",
-            "recorder_node = uav_coverage_sim.recorder_node:main",
+            "sim_node = uav_coverage_sim.entry:sim_node",
+            "recorder_node = uav_coverage_sim.entry:recorder_node",
         ],
     },
 )

@@ -32,8 +32,8 @@ setup(
     python_requires=">=3.11",
     entry_points={
         "console_scripts": [
-            "bridge_node = uav_mavlink_bridge.bridge_node:main",
-            "vehicle_sim = uav_mavlink_bridge.vehicle_cli:main",
+            "bridge_node = uav_mavlink_bridge.entry:bridge_node",
+            "vehicle_sim = uav_mavlink_bridge.entry:vehicle_sim",
         ],
     },
 )

@@ -37,7 +37,7 @@ setup(
     python_requires=">=3.11",
     entry_points={
         "console_scripts": [
-            "policy_node = uav_policy_node.policy_node:main",
+            "policy_node = uav_policy_node.entry:policy_node",
         ],
     },
 )
