@@ -25,3 +25,13 @@ def sigint_as_in_a_terminal() -> None:
     &``) starts its children with SIGINT ignored and Python keeps it so, so a Ctrl-C test run
     from such a shell would see the interrupt lost (the mission runs to its end, exit 0)."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def bag_messages(bag, topic: str) -> list:
+    """Every message of ``topic`` in the mission bag ``bag``, deserialized, in bag order."""
+    from rosbags.highlevel import AnyReader
+    from uav_coverage_core.bags.typestore import mission_typestore
+
+    with AnyReader([Path(bag)], default_typestore=mission_typestore()) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        return [reader.deserialize(d, c.msgtype) for c, _, d in reader.messages(conns)]

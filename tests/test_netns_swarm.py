@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from ros_helpers import sigint_as_in_a_terminal
+from ros_helpers import bag_messages, sigint_as_in_a_terminal
 from uav_coverage_core.bags.reader import read_mission
 from uav_coverage_core.hosts.netns import leftovers, namespaces_unavailable
 from uav_coverage_core.runner.ros_mission import pick_domain
@@ -41,9 +41,9 @@ def scenario(folder, side=14, max_steps=120, name="netns-four"):
     return path
 
 
-def command(sc, out, *extra, hosts=True):
+def command(sc, out, *extra, hosts=True, policy="greedy"):
     cmd = [sys.executable, "-m", "uav_coverage_core.cli.main", "run", "--ros", "--scenario",
-           str(sc), "--policy", "greedy", "--out", str(out), "--quiet"]
+           str(sc), "--policy", policy, "--out", str(out), "--quiet"]
     return cmd + (["--hosts", "netns"] if hosts else []) + list(extra)
 
 
@@ -64,11 +64,13 @@ def missing_rounds(bag, uav):
 def test_faults_over_lossy_links_reach_tau_with_nothing_left(tmp_path):
     """4 drones, 10 ms, 2 % loss; UAV 1's policy node SIGKILLed at step 3 and started again
     at step 6; UAV 2 cut off the radio for 2 s at step 9. tau, 0 violations, both faults seen
-    in the rounds, every namespace, TAP and process gone."""
+    in the rounds, every namespace, TAP and process gone. The shipped student flies (it keeps
+    the onboard lane plan, so its intents carry the plan's fingerprint): after recovery every
+    drone's plan is the swarm's again."""
     out = tmp_path / "run"
     p = run(command(scenario(tmp_path), out, "--link", "delay=10ms,loss=2%",
                     "--fault", "kill:uav1@step3,restart@step6",
-                    "--fault", "partition:uav2@step9+2s"))
+                    "--fault", "partition:uav2@step9+2s", policy="student"), timeout=200)
     assert p.returncode == 0, p.stdout + p.stderr
     data = json.loads((out / "summary.json").read_text())
     assert data["reached"] and data["violations"] == NO_VIOLATIONS
@@ -82,8 +84,19 @@ def test_faults_over_lossy_links_reach_tau_with_nothing_left(tmp_path):
     back = [s.step for s in steps if s.step > max(killed + cut) and s.status is not None
             and len(s.status.missing) == 0]
     assert back, "no full round after the faults"      # both decide again afterwards
-    disagree = data["ros"].get("plan_disagreements", {})   # {step: intents off the swarm's plan}
-    assert not [t for t in disagree if int(t) >= back[0]], disagree   # 0 after recovery
+    # {status step t: intents of round t-1 off the swarm's plan}: a drone back from a fault
+    # may disagree in its first round (it planned from what it found; the simulator counts it
+    # and moves the plan epoch); from the first full round on, 0
+    disagree = data["ros"].get("plan_disagreements", {})
+    assert not [t for t in disagree if int(t) > back[0]], disagree
+    prints: dict[int, dict[int, int]] = {}                 # step -> {uav: plan fingerprint}
+    for msg in bag_messages(out / "bag", "/swarm/intents"):
+        if msg.attempt == 0:
+            prints.setdefault(int(msg.step), {})[int(msg.uav_id)] = int(msg.plan_fingerprint)
+    assert all(f != 0 for per in prints.values() for f in per.values())   # a plan to compare
+    after = [t for t in prints if t >= back[0]]
+    assert after and all(len(set(prints[t].values())) == 1 for t in after), \
+        {t: prints[t] for t in after}
     assert "fault: partition uav2" in p.stderr
     assert data["ros"]["hosts"]["dds_profile"].endswith("fastdds_radio.xml")   # lossy: resend fast
     assert "heartbeatPeriod" in Path(data["ros"]["hosts"]["dds_profile"]).read_text()

@@ -13,10 +13,10 @@ import signal
 import time
 
 import pytest
-from rosbags.highlevel import AnyReader
+
+from ros_helpers import bag_messages
 
 from uav_coverage_core.bags.reader import read_mission
-from uav_coverage_core.bags.typestore import mission_typestore
 from uav_coverage_core.planners.student import default_model_path
 from uav_coverage_core.runner.ros_mission import RosMission, pick_domain
 from uav_coverage_core.runner.ros_summary import summary_from_bag
@@ -52,12 +52,6 @@ def _fly(sc, out, domain, **kw):
     return mission
 
 
-def _raw(bag, topic):
-    with AnyReader([bag], default_typestore=mission_typestore()) as reader:
-        conns = [c for c in reader.connections if c.topic == topic]
-        return [reader.deserialize(d, c.msgtype) for c, _, d in reader.messages(conns)]
-
-
 def test_waves_fly_the_strict_mission_over_ros(tmp_path, domain):
     uavs = {0: (0, 0, 1), 1: (31, 0, 2), 2: (0, 31, 1), 3: (31, 31, 1), 4: (16, 16, 1)}
     sc = scenario_file(tmp_path, 32, uavs)
@@ -73,8 +67,8 @@ def test_waves_fly_the_strict_mission_over_ros(tmp_path, domain):
     assert waves["trajectories"] == strict["trajectories"]
     assert waves["steps"] == strict["steps"]
     # strict states carry no lists; in waves, UAVs far apart skip the ones ahead of them
-    assert all(len(m.wait_count) == 0 for m in _raw(ms.bag_dir, "/swarm/state"))
-    states = [m for m in _raw(mw.bag_dir, "/swarm/state") if len(m.decision_order)]
+    assert all(len(m.wait_count) == 0 for m in bag_messages(ms.bag_dir, "/swarm/state"))
+    states = [m for m in bag_messages(mw.bag_dir, "/swarm/state") if len(m.decision_order)]
     skipped = sum(k - int(c) for m in states for k, c in enumerate(m.wait_count))
     assert skipped > len(states), skipped       # more than one skipped UAV a round on average
 
@@ -99,7 +93,7 @@ def test_restarted_student_node_agrees_with_the_others_plans(tmp_path, domain):
     s = summary_from_bag(mission.bag_dir, load_scenario(sc), "student")
     assert s["reached"] and all(v == 0 for v in s["violations"].values())
     prints: dict[int, dict[int, int]] = {}
-    for msg in _raw(mission.bag_dir, "/swarm/intents"):
+    for msg in bag_messages(mission.bag_dir, "/swarm/intents"):
         if msg.attempt == 0:
             prints.setdefault(int(msg.step), {})[int(msg.uav_id)] = int(msg.plan_fingerprint)
     assert all(f != 0 for per in prints.values() for f in per.values())
@@ -133,7 +127,7 @@ def test_the_coloured_decision_order_flies_the_headless_mission_over_ros(tmp_pat
     head = summary(run_mission(load_scenario(sc), GreedyPlanner()))
     assert ros["reached"] and not ros["ros"]["missing"]
     assert ros["trajectories"] == head["trajectories"] and ros["steps"] == head["steps"]
-    orders = [list(s.decision_order) for s in _raw(m.bag_dir, "/swarm/state")
+    orders = [list(s.decision_order) for s in bag_messages(m.bag_dir, "/swarm/state")
               if len(s.decision_order)]
     assert orders[0] == [0, 2, 4, 1, 3]
     assert ros["decision_order"] == "waves"
