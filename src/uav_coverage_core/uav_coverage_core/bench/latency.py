@@ -3,7 +3,8 @@ eager (1 thread), in one run, on a real encoded decision at G = 35, N = 8, K = 4
 whole decision again at G = 60, N = 12 (``large``).
 
 ``run_latency`` returns one dict:
-  onnx_ms         median ``session.run`` of the exported model (the planner's session) [ms]
+  onnx_ms         median run of the exported model by the planner (``q_values``: its two
+                  parts when split, ``features.onnx_split``) [ms]
   torch_ms        median forward of the same network (same architecture), torch eager [ms]
   speedup         torch_ms / onnx_ms
   encode_ms       median feature encoding + batching of the decision (numpy, lane plan kept

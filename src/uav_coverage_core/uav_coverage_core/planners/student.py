@@ -9,9 +9,16 @@ feature version, or one whose inputs or output ``q`` have other shapes (checked 
 shapes and on a probe batch at load), with ``StudentModelError`` naming the file, and reloads the file when it is replaced while
 running (a changed mtime, size or inode); a replacement that fails to load is reported in
 ``last_reload_error`` and the model in use is kept until the file changes again.
+
+The network runs in two parts cut at its pooled spatial features (``features.onnx_split``)
+when they give the whole network's ``q`` bit for bit at load: ``prepare`` (a chained node calls
+it while it waits for the UAVs ahead) then advances the plan, encodes all but the claims'
+features (``encoder.encode_ahead``) and runs the conv part, and ``score`` on that snapshot only
+adds the claims and runs the head.
 """
 from __future__ import annotations
 
+import ctypes
 import os
 from pathlib import Path
 from typing import Mapping, Optional
@@ -96,6 +103,16 @@ def shape_problem(session: ort.InferenceSession) -> str:
     return ""
 
 
+def _release_freed_memory() -> None:
+    """Give the heap freed by the whole network's session (let go when the network is
+    split) back to the system: glibc keeps it otherwise (about 6 MB a node). Elsewhere
+    nothing."""
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):
+        pass
+
+
 def _file_key(path: Path) -> tuple[int, int, int]:
     st = path.stat()
     return (st.st_mtime_ns, st.st_size, st.st_ino)
@@ -121,7 +138,8 @@ class StudentPlanner(Planner):
         self.reloads = 0
         self.last_reload_error: Optional[str] = None
         self._session, self.metadata, self._key, self._parts = self._load()
-        self._ahead: Optional[tuple] = None   # (snap, uav, model key, pooled) from prepare
+        _release_freed_memory()
+        self._ahead: Optional[tuple] = None   # (snap, uav, model key, Ahead, pooled): prepare
         self.plan = PlanTracker()
 
     def reset(self, seed: int = 0) -> None:
@@ -179,7 +197,10 @@ class StudentPlanner(Planner):
         if problem:
             raise StudentModelError(f"student model {path} does not fit this encoder: {problem}; "
                                     "re-export it with `uav-coverage export`")
-        return session, meta, key, self._split(data, session)
+        parts = self._split(data, session)
+        # split: the whole network's session is let go (its weights again: about 9 MB a node);
+        # _session is then the spatial part's (the same options)
+        return (session if parts is None else parts[0]), meta, key, parts
 
     def _split(self, data: bytes, session: ort.InferenceSession) -> Optional[tuple]:
         """``(spatial session, head session, pooled name)``: the network cut at its pooled
@@ -230,6 +251,7 @@ class StudentPlanner(Planner):
             return False
         try:
             self._session, self.metadata, self._key, self._parts = self._load()
+            _release_freed_memory()
         except StudentModelError as e:
             self._key = key            # retry only when the file changes again
             self.last_reload_error = str(e)
@@ -250,7 +272,10 @@ class StudentPlanner(Planner):
         return {name: getattr(f, name)[None] for name in INPUT_NAMES}, f.cells
 
     def q_values(self, inputs: Mapping[str, np.ndarray]) -> np.ndarray:
-        """The network's raw ``q`` (B, K) on inputs keyed by ONNX name (scaled Q)."""
+        """The network's raw ``q`` (B, K) on inputs keyed by ONNX name (scaled Q): its two
+        parts when split (the same bits), else the whole network."""
+        if self._parts is not None:
+            return self._split_q(self._parts, inputs, None)
         feeds = {n: inputs[n] for n in INPUT_NAMES}
         return self._session.run([OUTPUT_NAMES[0]], feeds)[0]
 
@@ -278,10 +303,10 @@ class StudentPlanner(Planner):
         else:
             f = finish(ahead[3], claimed)
             inputs, cells = {name: getattr(f, name)[None] for name in INPUT_NAMES}, f.cells
-        if self._parts is None:
+        if ahead is None:
             q = self.q_values(inputs)
         else:
-            q = self._split_q(self._parts, inputs, None if ahead is None else ahead[4])
+            q = self._split_q(self._parts, inputs, ahead[4])
         q = q[0, :len(cells)].astype(np.float64)
         # NaN -> 0, then clipped to [0, 1] (+-inf -> 1 / 0), scaled to [0, 100]
         scores = np.where(np.isnan(q), 0.0, np.clip(q, 0.0, 1.0)) * Q_SCALE
