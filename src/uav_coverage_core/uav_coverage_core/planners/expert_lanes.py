@@ -114,16 +114,26 @@ def _route(uncovered: np.ndarray, rect: Rect, p: Cell, r: int, horizontal: bool,
 NOT_UNCOVERED = 1 << 24   # added to the footprint counts of cells not to cover (prune)
 
 
-def _holds_sole_cell(cnt: np.ndarray, pts: list[tuple[int, int]], r: int) -> list[bool]:
-    """Per point of ``pts``: does its footprint (Chebyshev ``r``, clipped to ``cnt``) hold a
-    cell whose count is <= 1? One summed-area table instead of a slice per point."""
-    h, w = cnt.shape
-    sat = np.zeros((h + 1, w + 1), dtype=np.int32)
-    np.cumsum(np.cumsum(cnt <= 1, axis=0, dtype=np.int32), axis=1, out=sat[1:, 1:])
+def _counts_and_pins(todo: np.ndarray, pts: list[tuple[int, int]],
+                     r: int) -> tuple[np.ndarray, list[bool]]:
+    """``prune``'s start on the window ``todo`` (bool, the cells to cover): per cell the
+    footprints of ``pts`` (Chebyshev ``r``, clipped) over it, ``NOT_UNCOVERED`` more where
+    it is not to cover (one difference table of the boxes), and per point whether its
+    footprint holds a cell counted <= 1 (one summed-area table of those cells)."""
+    h, w = todo.shape
     xy = np.asarray(pts, dtype=np.int64)
     x0, x1 = np.maximum(xy[:, 0] - r, 0), np.minimum(xy[:, 0] + r + 1, w)
-    y0, y1 = np.maximum(xy[:, 1] - r, 0), np.minimum(xy[:, 1] + r + 1, h)
-    return ((sat[y1, x1] - sat[y0, x1] - sat[y1, x0] + sat[y0, x0]) > 0).tolist()
+    y0, y1 = np.maximum(xy[:, 1] - r, 0) * (w + 1), np.minimum(xy[:, 1] + r + 1, h) * (w + 1)
+    size = (h + 1) * (w + 1)
+    diff = (np.bincount(np.concatenate([y0 + x0, y1 + x1]), minlength=size)
+            - np.bincount(np.concatenate([y0 + x1, y1 + x0]), minlength=size))
+    boxes = np.cumsum(np.cumsum(diff.reshape(h + 1, w + 1), axis=0), axis=1)[:h, :w]
+    cnt = np.where(todo, 0, NOT_UNCOVERED).astype(np.int32) + boxes.astype(np.int32)
+    sat = np.zeros((h + 1) * (w + 1), dtype=np.int32)
+    np.cumsum(np.cumsum(cnt <= 1, axis=0, dtype=np.int32), axis=1,
+              out=sat.reshape(h + 1, w + 1)[1:, 1:])
+    held = sat[y1 + x1] - sat[y0 + x1] - sat[y1 + x0] + sat[y0 + x0]
+    return cnt, (held > 0).tolist()
 
 
 def prune(uncovered: np.ndarray, p: Cell, r: int, route: list[Cell]) -> list[Cell]:
@@ -137,15 +147,12 @@ def prune(uncovered: np.ndarray, p: Cell, r: int, route: list[Cell]) -> list[Cel
     ox, oy = max(min(xs) - r, 0), max(min(ys) - r, 0)
     ex, ey = min(max(xs) + r + 1, w), min(max(ys) + r + 1, h)
     pts = [(int(p[0]) - ox, int(p[1]) - oy)] + [(c[0] - ox, c[1] - oy) for c in route]
-    cnt = np.where(uncovered[oy:ey, ox:ex], 0, NOT_UNCOVERED).astype(np.int32)
-    for x, y in pts:
-        cnt[max(0, y - r):y + r + 1, max(0, x - r):x + r + 1] += 1
+    cnt, pinned = _counts_and_pins(uncovered[oy:ey, ox:ex], pts, r)
     # a waypoint whose footprint holds an uncovered cell no other footprint covers keeps it
     # for good (the counts only fall): once seen, later passes skip it. Those that hold one
     # before anything is dropped are found at once (box counts of the cells at <= 1).
     # A waypoint is looked at again only when that can change what it gave: its counts
     # (``stale``: a dropped footprint within 2r) or its neighbours (``dirty``) changed
-    pinned = _holds_sole_cell(cnt, pts, r)
     stale = [False] * len(pts)     # the counts of its footprint fell since it was checked
     dirty = [True] * len(pts)      # to look at in this pass or the next
     reach = 2 * r
