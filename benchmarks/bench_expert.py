@@ -15,14 +15,18 @@ greedy (the student targets: <= 1.05x the expert, <= 0.85x greedy, <= 1.8x the b
 ``--zero NAME [NAME ...]`` (with ``--model``) also flies, per action feature NAME (e.g.
 ``plan_steps``, ``compactness``), the same student with that input set to 0 for every
 candidate: what the network makes of the rest (the ablation table of ``models/README.md``).
+``--min-separation CELLS`` flies every mission with that separation rule instead of the
+scenario's (default 1 cell; 0 turns the close-pass rule off, a swap is always refused): run it
+at 1 and at 0 to see what the rule costs each planner.
 
     PYTHONPATH=src/uav_coverage_core python benchmarks/bench_expert.py --starts 20 \
         [--model models/student.onnx [--zero plan_steps compactness]] [--feature-bound] \
-        [--json OUT]
+        [--min-separation CELLS] [--json OUT]
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -95,7 +99,7 @@ def geomean(values) -> float:
 
 
 def run(starts: int, rows: list[int] | None = None, max_steps: int = 300, quiet: bool = False,
-        extra: dict[str, Planner] | None = None) -> dict:
+        extra: dict[str, Planner] | None = None, min_separation: float | None = None) -> dict:
     if starts < 1:
         raise ValueError(f"--starts must be >= 1, got {starts}")
     planners = {"greedy": GreedyPlanner(), "expert": ExpertPlanner(), **(extra or {})}
@@ -109,6 +113,8 @@ def run(starts: int, rows: list[int] | None = None, max_steps: int = 300, quiet:
         bounds = []
         for seed in range(starts):
             sc = row.scenario(seed, max_steps=max_steps)
+            if min_separation is not None:
+                sc = dataclasses.replace(sc, min_separation=float(min_separation))
             for name, planner in planners.items():
                 out = fly(planner, sc)
                 per[name].append(out)
@@ -133,6 +139,7 @@ def run(starts: int, rows: list[int] | None = None, max_steps: int = 300, quiet:
     dec = {k: {"median_ms": float(np.median(v) * 1e3), "p95_ms": float(np.percentile(v, 95) * 1e3),
                "max_ms": float(np.max(v) * 1e3)} for k, v in times.items() if v}
     summary = {"starts": starts, "missions": len(runs), "rows": table, "runs": runs,
+               "min_separation": min_separation,
                "expert_vs_greedy_geomean": vs_greedy, "expert_vs_lower_bound_geomean": vs_bound,
                "greedy_vs_lower_bound_geomean": greedy_bound,
                "targets": {"vs_greedy": TARGET_VS_GREEDY, "vs_lower_bound": TARGET_VS_BOUND},
@@ -166,8 +173,13 @@ def main(argv=None) -> int:
                     help="with --model: also fly the student with this action feature zeroed")
     ap.add_argument("--feature-bound", action="store_true",
                     help="also fly the expert's formula on the student's encoded features")
+    ap.add_argument("--min-separation", type=float, metavar="CELLS",
+                    help="fly every mission with this separation rule [cells] (0: close passes "
+                         "allowed, swaps still refused); default: the scenario's (1)")
     ap.add_argument("--json", metavar="OUT", help="also write the figures to this JSON file ('-': stdout)")
     args = ap.parse_args(argv)
+    if args.min_separation is not None and not 0 <= args.min_separation <= 3:
+        ap.error(f"--min-separation must be in 0..3 cells, got {args.min_separation:g}")
     if args.rows and any(not 0 <= r < len(TABLE3) for r in args.rows):
         ap.error(f"--rows must be in 0..{len(TABLE3) - 1}")
     extra: dict[str, Planner] = {}
@@ -181,7 +193,8 @@ def main(argv=None) -> int:
         ap.error("--zero needs --model")
     if args.feature_bound:
         extra["feature_bound"] = FeatureBound()
-    summary = run(args.starts, args.rows, args.max_steps, quiet=args.json == "-", extra=extra)
+    summary = run(args.starts, args.rows, args.max_steps, quiet=args.json == "-", extra=extra,
+                  min_separation=args.min_separation)
     if args.json == "-":
         json.dump(summary, sys.stdout, indent=1)
     elif args.json:
