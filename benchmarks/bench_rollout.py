@@ -37,17 +37,21 @@ from uav_coverage_core.planners.rollout import (DEFAULT_BUDGET, DEFAULT_HORIZON,
 from uav_coverage_core.scenario.table3 import TABLE3
 
 
-def variants(ks: list[int], horizons: list[int], budgets: list[int]) -> list[Method]:
-    """The teacher (expert) and one registered rollout planner per (k, horizon, budget)."""
+def variants(ks: list[int], horizons: list[int], budgets: list[int],
+             plans: tuple[bool, ...] = (False,)) -> list[Method]:
+    """The teacher (expert) and one registered rollout planner per (k, horizon, budget,
+    plans)."""
     out = [Method(TEACHER, "expert", label="expert")]
     for k in ks:
         for h in horizons:
             for b in budgets:
-                name = f"rollout_k{k}_h{h or 'all'}" + (f"_b{b}" if b else "")
-                if name not in PLANNERS:   # registered before the pool forks: workers have it
-                    register(name, functools.partial(RolloutPlanner, k=k, horizon=h or None,
-                                                     budget=b or None))
-                out.append(Method(name, name))
+                for p in plans:
+                    name = (f"rollout_k{k}_h{h or 'all'}" + (f"_b{b}" if b else "")
+                            + ("_plans" if p else ""))
+                    if name not in PLANNERS:   # registered before the pool forks
+                        register(name, functools.partial(RolloutPlanner, k=k, horizon=h or None,
+                                                         budget=b or None, plans=p))
+                    out.append(Method(name, name))
     return out
 
 
@@ -149,12 +153,15 @@ def main(argv=None) -> int:
                     help="rollout horizon [steps]; 0: the whole mission")
     ap.add_argument("--budget", type=int, nargs="+", default=[DEFAULT_BUDGET or 0],
                     help="UAV decisions a rollout may take (horizon <= budget // UAVs); 0: none")
+    ap.add_argument("--plans", choices=("off", "on", "both"), default="off",
+                    help="compare the partition settings' whole flights at the first decision")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", metavar="OUT", help="write every figure to this JSON file")
     args = ap.parse_args(argv)
     if not (args.table3 or args.general or args.collect):
         ap.error("nothing to do: give --table3, --general and/or --collect N")
-    methods = variants(args.k, args.horizon, args.budget)
+    methods = variants(args.k, args.horizon, args.budget,
+                       {"off": (False,), "on": (True,), "both": (False, True)}[args.plans])
     out: dict = {"k": args.k, "horizon": args.horizon, "budget": args.budget}
     if args.table3:
         out["table3"] = t = table3(methods, args.starts, args.workers)

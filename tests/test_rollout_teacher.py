@@ -99,14 +99,15 @@ def test_the_expert_picks_rollout_is_the_experts_own_flight(sc):
     assert reached and flown == steps(expert)
 
 
-@pytest.mark.parametrize("seed,radii,replan", [(0, (1, 1), False), (3, (1, 2), False),
-                                               (4, (2, 1, 1), False), (3, (1, 2), True)])
-def test_never_slower_than_the_expert_with_whole_mission_rollouts(seed, radii, replan):
+@pytest.mark.parametrize("seed,radii,opts", [(0, (1, 1), {}), (3, (1, 2), {}), (4, (2, 1, 1), {}),
+                                             (3, (1, 2), {"replan": True}),
+                                             (6, (1, 2), {"plans": True})])
+def test_never_slower_than_the_expert_with_whole_mission_rollouts(seed, radii, opts):
     """At every decision the chosen move's rollout needs no more steps than the expert's pick's
     (the pick is among those rolled out); the next decision's expert pick flies on what was
     chosen (the model is exact), so the mission needs no more steps than the expert's."""
     sc = mission(seed, radii=radii)
-    planner = RolloutPlanner(k=3, horizon=None, replan=replan)
+    planner = RolloutPlanner(k=3, horizon=None, **opts)
     chain = []          # per decision with a choice: (step, expert pick's steps, chosen's steps)
 
     orig = planner.score

@@ -85,13 +85,15 @@ class ExpertPlanner(Planner):
 
     name = "expert"
 
-    def __init__(self, off_route_factor: int = 2, track_advice: bool = True):
+    def __init__(self, off_route_factor: int = 2, track_advice: bool = True,
+                 plan_search: Optional[dict] = None):
         if off_route_factor < 1:
             raise ValueError(f"off_route_factor must be >= 1, got {off_route_factor}")
         self.off_route_factor = off_route_factor  # off route: > factor * r cells from the route
         # remember each UAV's advised cell (a UAV that took it is not "off route"); off, the
         # plan depends on the snapshots alone (plan_tracker: the same in every node)
         self.track_advice = track_advice
+        self.plan_search = dict(plan_search or {})   # make_plan's Partitioner settings
         self.reset()
 
     def reset(self, seed: int = 0) -> None:
@@ -118,7 +120,7 @@ class ExpertPlanner(Planner):
     def _new_plan(self, snap: Snapshot, uncovered: np.ndarray) -> dict[int, _Track]:
         allowed = int((1.0 - snap.threshold) * np.count_nonzero(~snap.obstacles) + 1e-9)
         plan = make_plan(uncovered, [a.cell for a in snap.agents], [a.radius for a in snap.agents],
-                         allowed=max(0, allowed))
+                         allowed=max(0, allowed), **self.plan_search)
         self.plans_made += 1
         return {a.id: _Track(a.radius, plan.regions[k], plan.routes[k], 0, a.cell, 0, a.cell)
                 for k, a in enumerate(snap.agents)}

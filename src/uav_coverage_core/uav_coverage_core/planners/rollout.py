@@ -24,6 +24,15 @@ worst rolled-out one; blocked cells 0. Each reason says what its rollout gave.
 
 Cost per decision: ``k`` rollouts of up to ``horizon`` team steps, each step one expert
 decision per UAV (``benchmarks/bench_rollout.py`` measures it).
+
+Defaults, by measurement (README, "Teacher"): ``k = 4``, ``horizon = 60`` (every Table III
+mission whole): Table III x 20 1.623x the area bound against the expert's 1.689x, never more
+steps; a 20-step horizon with the plan's cost-to-go was worse (Table III x 5: 0.983x the
+expert, 3 missions slower than it) and ``k = 8`` hardly better than 4 at twice the cost.
+Options: ``budget`` caps the UAV decisions of a rollout; ``replan`` also flies each candidate
+with a new expert plan at the next step; ``plans`` picks the partition settings at the first
+decision by their whole flights (``PLAN_VARIANTS``). All keep the expert's own pick among
+those compared, so the improvement above holds.
 """
 from __future__ import annotations
 
@@ -41,6 +50,10 @@ DEFAULT_K = 4            # candidates rolled out per decision
 DEFAULT_HORIZON = 60     # [steps] a rollout flies at most (Table III missions: all of it)
 DEFAULT_REPLAN = False   # True: also roll each candidate out with a new plan at the next step
 DEFAULT_BUDGET = None    # UAV decisions a rollout may take: horizon <= budget // UAVs
+# ``plans``: the partition settings (``expert_lanes.make_plan``) whose whole expert flights are
+# compared at the first decision; the best becomes the base expert (the default first: ties)
+PLAN_VARIANTS = ({}, {"efficiency": 0.5}, {"efficiency": 0.7}, {"efficiency": 0.9},
+                 {"efficiency": 1.0}, {"cut_candidates": 8, "budget": 400})
 TIE_WEIGHT = 0.5         # < 1: the shortfall-area tie-break never outweighs one step
 
 
@@ -118,7 +131,7 @@ class RolloutPlanner(Planner):
 
     def __init__(self, k: int = DEFAULT_K, horizon: Optional[int] = DEFAULT_HORIZON,
                  step_limit: int = 300, replan: bool = DEFAULT_REPLAN,
-                 budget: Optional[int] = DEFAULT_BUDGET):
+                 budget: Optional[int] = DEFAULT_BUDGET, plans: bool = False):
         if int(k) < 1:
             raise ValueError(f"k must be >= 1, got {k}")
         if horizon is not None and int(horizon) < 1:
@@ -129,6 +142,8 @@ class RolloutPlanner(Planner):
         if budget is not None and int(budget) < 1:
             raise ValueError(f"budget must be >= 1 UAV decision (or None), got {budget}")
         self.replan = bool(replan)
+        self.plans = bool(plans)
+        self.plan_choice: dict = {}          # the settings chosen (``plans``)
         self.budget = None if budget is None else int(budget)
         self.base = ExpertPlanner()
         self._replan_at: Optional[int] = None   # the step at which the base plans anew
@@ -137,7 +152,8 @@ class RolloutPlanner(Planner):
         self.last: dict = {}        # the last score's rollouts: {"expert": .., "chosen": ..}
 
     def reset(self, seed: int = 0) -> None:
-        self.base.reset(seed)
+        self.base = ExpertPlanner()
+        self.plan_choice = {}
         self._replan_at = None
         self.rollouts = self.rollout_steps = 0
 
@@ -146,6 +162,11 @@ class RolloutPlanner(Planner):
         if self._replan_at is not None and snap.step >= self._replan_at:
             self.base.reset()
             self._replan_at = None
+        if self.plans and self.base._state is None:   # noqa: SLF001 - no plan yet
+            flown = [(self.rollout(snap, ExpertPlanner(plan_search=v), {})[0], i)
+                     for i, v in enumerate(PLAN_VARIANTS)]
+            self.plan_choice = PLAN_VARIANTS[min(flown)[1]]
+            self.base = ExpertPlanner(plan_search=self.plan_choice)
 
     def prepare(self, snap: Snapshot, uav_id: int) -> None:
         self._sync(snap)
@@ -218,9 +239,8 @@ class RolloutPlanner(Planner):
                  for k, p in tried}
         first = min(tried, key=lambda kp: (flown[kp][0], tried.index(kp)))
         best, new_plan = first
-        outcome = {k: min((flown[(k, p)], p) for p in plans) for k in top}
-        outcome = {k: o for k, (o, _) in outcome.items()}
-        outcome[best] = flown[first]
+        outcome = {k: min((flown[(k, p)] for p in plans), key=lambda o: o[0]) for k in top}
+        outcome[best] = flown[first]        # each candidate by its better plan
         if new_plan and not pending:
             self._replan_at = snap.step + 1
         best_cost = outcome[best][0]
