@@ -39,9 +39,11 @@ def test_a_killed_recorder_is_restarted_and_the_bag_merged(tmp_path):
     domain = pick_domain({}, ids=TEST_DOMAINS)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain.id),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    # --step-period: on a quiet machine the whole mission flew in about the 2 s a new recorder
+    # needs to start, so its part held only the final state (the merged bag none to read)
     proc = subprocess.Popen([sys.executable, "-m", "uav_coverage_core.cli.main", "run", "--ros",
                              "--scenario", str(sc), "--policy", "greedy", "--out", str(out),
-                             "--quiet"], env=env, stdout=subprocess.PIPE,
+                             "--step-period", "0.02", "--quiet"], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
         killed_at = None

@@ -103,6 +103,16 @@ def _deadline(text: str) -> float:
     return value
 
 
+def _step_period(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
+    if not 0.0 <= value <= 10.0:
+        raise argparse.ArgumentTypeError(f"must be 0..10 seconds, got {value:g}")
+    return value
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", required=True, metavar="FILE",
                         help="scenario YAML file (grid, obstacles, UAVs, events, threshold)")
@@ -126,6 +136,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "late ones stay (the simulator's intent_deadline_s, 0.01..60; "
                              "default 1, or the teacher's for --policy llm); summary.json "
                              "warns when rounds ran into it")
+    parser.add_argument("--step-period", type=_step_period, default=None, metavar="S",
+                        help="--ros: least seconds between two states (the simulator's "
+                             "step_period_s, 0..10; default 0: as fast as the rounds go), to "
+                             "watch a mission in RViz or Foxglove as it flies")
     from ..teacher.factory import TEACHER_BACKENDS
 
     parser.add_argument("--record-values", action="store_true",
@@ -323,6 +337,8 @@ def handle(args: argparse.Namespace) -> int:
     run_checks.check_student(args.policy)   # before any folder or process
     if getattr(args, "intent_deadline", None) is not None and not args.ros:
         raise CliError("--intent-deadline is for --ros runs (the simulator's round deadline)")
+    if getattr(args, "step_period", None) is not None and not args.ros:
+        raise CliError("--step-period is for --ros runs (the simulator's step_period_s)")
     if getattr(args, "chaining", None) is not None and not args.ros:
         raise CliError("--chaining is for --ros runs (headless, the UAVs decide in order)")
     if getattr(args, "chaining", None) == "waves" and args.policy == LLM_POLICY:

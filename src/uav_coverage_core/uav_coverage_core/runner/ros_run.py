@@ -45,6 +45,8 @@ def mission_of(args, flown: Path, out: Path, ids: tuple[int, ...]) -> RosMission
             budget = round(0.9 * extra["deadline_s"] / max(len(ids), 1), 3)
             extra["teacher_params"]["decision_budget_s"] = float(
                 min(extra["teacher_params"]["decision_budget_s"], max(budget, 0.1)))
+    if getattr(args, "step_period", None) is not None:      # run --step-period S
+        extra["step_period_s"] = float(args.step_period)
     if getattr(args, "mavlink", None):
         extra.update(mavlink=args.mavlink, mavlink_params=getattr(args, "mavlink_params", {}),
                      bridge_linger_s=float(getattr(args, "mavlink_linger", None) or 0.0))
