@@ -25,7 +25,7 @@ from uav_coverage_ros.run import run_node
 
 # Mission topics recorded from the start: name -> (type, latched by its publisher)
 MISSION_TOPICS = {
-    "/swarm/state": ("uav_coverage_msgs/msg/AgentStates", False),
+    "/swarm/state": ("uav_coverage_msgs/msg/AgentStates", True),
     "/swarm/intents": ("uav_coverage_msgs/msg/Intent", False),
     "/swarm/intent_values": ("uav_coverage_msgs/msg/Intent", False),
     "/swarm/status": ("uav_coverage_msgs/msg/MissionStatus", True),

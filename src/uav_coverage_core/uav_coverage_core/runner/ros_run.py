@@ -131,7 +131,11 @@ def _fly(args) -> int:
             bar.close()
     from .ros_recorder import merge_parts
     recorder = merge_parts(mission)        # parts of a restarted recorder -> one bag
-    data = summary_from_bag(mission.bag_dir, scenario, args.policy, wall_s=wall_s)
+    try:
+        data = summary_from_bag(mission.bag_dir, scenario, args.policy, wall_s=wall_s)
+    except ValueError as e:        # a bag with no state to read (one line, not a traceback)
+        print(f"uav-coverage run --ros: error: {e} (logs: {out / 'logs'})", file=sys.stderr)
+        return 1
     from .ros_summary import add_flight
     tracks = add_flight(data, mission.flight_path)   # the world followed the vehicles
     if recorder is not None:
