@@ -83,34 +83,22 @@ _non_negative = _at_least(0)   # shared with cmd_collect and cmd_bench
 _positive = _at_least(1)
 
 
-def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
-    if not 0 <= value <= 3600:
-        raise argparse.ArgumentTypeError(f"must be 0..3600 seconds, got {value:g}")
-    return value
+def _seconds_in(lo: float, hi: float):
+    """An argparse ``type``: seconds in [lo, hi], else a message saying so."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"must be {lo:g}..{hi:g} seconds, got {value:g}")
+        return value
+    return parse
 
 
-def _deadline(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
-    if not 0.01 <= value <= 60.0:     # sim_node's intent_deadline_s range
-        raise argparse.ArgumentTypeError(f"must be 0.01..60 seconds, got {value:g}")
-    return value
-
-
-def _step_period(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
-    if not 0.0 <= value <= 10.0:
-        raise argparse.ArgumentTypeError(f"must be 0..10 seconds, got {value:g}")
-    return value
+_seconds = _seconds_in(0.0, 3600.0)
+_deadline = _seconds_in(0.01, 60.0)      # sim_node's intent_deadline_s range
+_step_period = _seconds_in(0.0, 60.0)    # sim_node's step_period_s range
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -138,7 +126,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "warns when rounds ran into it")
     parser.add_argument("--step-period", type=_step_period, default=None, metavar="S",
                         help="--ros: least seconds between two states (the simulator's "
-                             "step_period_s, 0..10; default 0: as fast as the rounds go), to "
+                             "step_period_s, 0..60; default 0: as fast as the rounds go), to "
                              "watch a mission in RViz or Foxglove as it flies")
     from ..teacher.factory import TEACHER_BACKENDS
 
