@@ -97,3 +97,54 @@ def test_bad_parameters_and_scenarios_stop_the_nodes_with_a_named_error(tmp_path
     finally:
         from uav_coverage_core.runner.ros_mission import stop_processes
         stop_processes(list(procs.values()), grace_s=1.0)
+
+
+PROBE = """
+import json, sys, time
+import rclpy
+rclpy.init()
+node = rclpy.create_node('qos_probe')
+topics = json.loads(sys.argv[1])
+out, end = {}, time.monotonic() + 20
+while time.monotonic() < end:
+    rclpy.spin_once(node, timeout_sec=0.2)
+    out = {t: {'pub': sorted({(i.node_name, int(i.qos_profile.durability))
+                              for i in node.get_publishers_info_by_topic(t)}),
+               'sub': sorted({(i.node_name, int(i.qos_profile.durability))
+                              for i in node.get_subscriptions_info_by_topic(t)})}
+           for t in topics}
+    if all(any(n == 'recorder_node' for n, _ in v['sub']) and v['pub'] for v in out.values()):
+        break
+print(json.dumps(out))
+"""
+
+
+def test_the_recorder_asks_for_what_each_simulator_topic_offers(tmp_path, domain):
+    """One table (``uav_coverage_ros.qos.MISSION_TOPICS``) gives the simulator's publishers
+    their profiles and the recorder its subscriptions: over DDS, the recorder's subscription to
+    each of the simulator's topics has the durability the simulator offers (a latched state or
+    map asked for as volatile is what lost the recorder-restart test its state)."""
+    from rclpy.qos import DurabilityPolicy
+
+    sc = tmp_path / "s.yaml"
+    sc.write_text("name: qos\nseed: 2\ngrid: {width: 9, height: 7}\nthreshold: 0.99\n"
+                  "max_steps: 200\nuavs:\n  - {id: 0, radius: 1, start: [0, 0]}\n")
+    topics = ["/swarm/state", "/swarm/status", "/occupancy", "/coverage", "/swarm/markers"]
+    mission = RosMission(sc, tmp_path / "run", uav_ids=(), deadline_s=0.1, record=True,
+                         domain=domain, sim_params={"start_timeout_s": 0.5,
+                                                    "start_settle_s": 0.0})
+    with mission:
+        mission.start()
+        mission.wait_until(lambda s: s["step"] >= 2, 60, "step 2")
+        probe = subprocess.run([sys.executable, "-c", PROBE, json.dumps(topics)],
+                               env=mission.env, capture_output=True, text=True, timeout=60)
+    assert probe.returncode == 0, probe.stderr
+    seen = json.loads(probe.stdout.strip().splitlines()[-1])
+    latched = int(DurabilityPolicy.TRANSIENT_LOCAL)
+    for topic in topics:
+        pub = dict(seen[topic]["pub"])
+        sub = dict(seen[topic]["sub"])
+        assert "sim_node" in pub and "recorder_node" in sub, (topic, seen[topic])
+        assert sub["recorder_node"] == pub["sim_node"], (topic, seen[topic])
+    assert {t for t in topics if dict(seen[t]["pub"])["sim_node"] == latched} == {
+        "/swarm/state", "/swarm/status", "/occupancy", "/coverage"}

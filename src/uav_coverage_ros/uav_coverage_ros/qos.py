@@ -14,10 +14,17 @@
 - ``LATCHED``: maps (REP-2003) and flags a late joiner must get at once: RELIABLE +
   TRANSIENT_LOCAL, depth 1.
 - ``RECORD``: a recorder must keep every message however long its executor is blocked.
+
+``MISSION_TOPICS`` names each mission topic's type and the profile its publisher offers: the
+simulator publishes with it and the recorder derives what to ask for from it (a latched topic
+asked for as latched), so the two cannot drift apart.
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from uav_coverage_core.topics import INTENT_TOPIC, INTENT_VALUES_TOPIC, STATE_TOPIC, STATUS_TOPIC
 
 STATE = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                    durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -28,3 +35,24 @@ RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 RECORD = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class Published(NamedTuple):
+    msgtype: str          # pkg/msg/Name
+    profile: QoSProfile   # what the publisher offers
+
+    @property
+    def latched(self) -> bool:
+        return self.profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+
+
+# Mission topics recorded from the start, with their publishers' profiles
+MISSION_TOPICS: dict[str, Published] = {
+    STATE_TOPIC: Published("uav_coverage_msgs/msg/AgentStates", STATE_PUB),
+    INTENT_TOPIC: Published("uav_coverage_msgs/msg/Intent", INTENTS),
+    INTENT_VALUES_TOPIC: Published("uav_coverage_msgs/msg/Intent", INTENTS),
+    STATUS_TOPIC: Published("uav_coverage_msgs/msg/MissionStatus", LATCHED),
+    "/occupancy": Published("nav_msgs/msg/OccupancyGrid", LATCHED),
+    "/coverage": Published("nav_msgs/msg/OccupancyGrid", LATCHED),
+    "/swarm/markers": Published("visualization_msgs/msg/MarkerArray", RELIABLE),
+}

@@ -19,20 +19,10 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from uav_coverage_ros.events import NO_SUB_EVENTS
+from uav_coverage_ros.qos import MISSION_TOPICS
 from uav_coverage_ros.names import interface_msg_dir
 from uav_coverage_ros.params import Param, ParamError, declare_all
 from uav_coverage_ros.run import run_node
-
-# Mission topics recorded from the start: name -> (type, latched by its publisher)
-MISSION_TOPICS = {
-    "/swarm/state": ("uav_coverage_msgs/msg/AgentStates", True),
-    "/swarm/intents": ("uav_coverage_msgs/msg/Intent", False),
-    "/swarm/intent_values": ("uav_coverage_msgs/msg/Intent", False),
-    "/swarm/status": ("uav_coverage_msgs/msg/MissionStatus", True),
-    "/occupancy": ("nav_msgs/msg/OccupancyGrid", True),
-    "/coverage": ("nav_msgs/msg/OccupancyGrid", True),
-    "/swarm/markers": ("visualization_msgs/msg/MarkerArray", False),
-}
 
 PARAMS = (
     Param("bag_path", "", "path", "folder of the bag to create; must not exist (required)"),
@@ -72,8 +62,8 @@ class RecorderNode(Node):
                                     flush_s=self.p["flush_s"])
         self.subs: dict[str, object] = {}
         for topic in self.p["topics"]:
-            msgtype, latched = MISSION_TOPICS[topic]
-            self._record(topic, msgtype, latched, reliable=True)
+            published = MISSION_TOPICS[topic]
+            self._record(topic, published.msgtype, published.latched, reliable=True)
         self.create_timer(self.p["discover_period_s"], self._discover)
         self.create_timer(self.p["flush_s"], self.bag.flush)
         self.get_logger().info(f"recording into {self.p['bag_path']}")

@@ -62,7 +62,8 @@ from .sim_params import PARAMS, load_world
 from .sim_services import RequestQueue, SimServices
 
 # QoS (uav_coverage_ros.qos): maps and the state latched (REP-2003) so a late joiner gets them.
-RELIABLE, LATCHED, INTENTS, STATE = qos.RELIABLE, qos.LATCHED, qos.INTENTS, qos.STATE_PUB
+# The mission topics' publishers take their profiles from qos.MISSION_TOPICS (_publisher).
+LATCHED, INTENTS = qos.LATCHED, qos.INTENTS
 STATUS_FILE_PERIOD_S = 0.1   # [s] the status file is rewritten at most this often (and at the end)
 
 
@@ -75,12 +76,12 @@ class SimNode(Node):
         self.requests = requests
         self.finished = False          # main() stops spinning once set (after linger_s)
         pub = self._publisher
-        self.state_pub = pub(AgentStates, STATE_TOPIC, STATE)
+        self.state_pub = pub(AgentStates, STATE_TOPIC)
         # latched, depth 1: `ros2 topic echo /swarm/status --once` answers after the mission
-        self.status_pub = pub(MissionStatus, STATUS_TOPIC, LATCHED)
-        self.occ_pub = pub(OccupancyGrid, "/occupancy", LATCHED)
-        self.cov_pub = pub(OccupancyGrid, "/coverage", LATCHED)
-        self.marker_pub = (pub(MarkerArray, "/swarm/markers", RELIABLE)
+        self.status_pub = pub(MissionStatus, STATUS_TOPIC)
+        self.occ_pub = pub(OccupancyGrid, "/occupancy")
+        self.cov_pub = pub(OccupancyGrid, "/coverage")
+        self.marker_pub = (pub(MarkerArray, "/swarm/markers")
                            if self.p["publish_markers"] else None)
         self.reject_pubs: dict[int, object] = {}
         joins = {e.join.id for e in self.world.scenario.events if e.join is not None}
@@ -119,12 +120,17 @@ class SimNode(Node):
             f"{self.world.threshold:g}, deadline {self.p['intent_deadline_s']:g} s")
 
     # ------------------------------------------------------------------ start
-    def _publisher(self, msg_type, topic: str, qos):
-        return self.create_publisher(msg_type, topic, qos, event_callbacks=NO_PUB_EVENTS)
+    def _publisher(self, msg_type, topic: str):
+        """A publisher of a mission topic, with the profile ``qos.MISSION_TOPICS`` gives it
+        (the one the recorder asks for)."""
+        return self.create_publisher(msg_type, topic, qos.MISSION_TOPICS[topic].profile,
+                                     event_callbacks=NO_PUB_EVENTS)
 
     def _rejection_pub(self, uid: int):
         if uid not in self.reject_pubs:
-            self.reject_pubs[uid] = self._publisher(Rejection, rejection_topic(uid), RELIABLE)
+            self.reject_pubs[uid] = self.create_publisher(Rejection, rejection_topic(uid),
+                                                          qos.REJECTIONS,
+                                                          event_callbacks=NO_PUB_EVENTS)
         return self.reject_pubs[uid]
 
     def _watch_arrival(self, uid: int) -> None:
