@@ -172,6 +172,28 @@ def test_chain_deadline_and_rejection():
     assert c.on_rejection(0, 0, []) is None                # an old attempt
 
 
+def test_chain_wait_restarts_with_each_awaited_intent():
+    """A chain of slow but alive deciders is not cut short: UAV 2's wait of 0.5 s restarts
+    when UAV 0's intent comes at 0.4 s, so it still has UAV 1's at 0.8 s (1.3 s after the state
+    it would have decided without it), and decides as the whole team does. An intent it does
+    not wait for (another step) restarts nothing; a silent UAV costs one wait."""
+    w = world3()
+    expected = decide_team(GreedyPlanner(), snapshot_roundtrip(w.snapshot()))
+    c = IntentChain(2, GreedyPlanner(), deadline_s=0.5, waves=False)
+    assert c.on_state(states_msg(w), now=0.0) is None
+    assert c.on_intent(0, 0, expected[0].cell, 0, now=0.4) is None and c.progressed
+    assert c.on_deadline(now=0.6) is None and c.time_left(now=0.6) == pytest.approx(0.3)
+    assert c.on_intent(1, 1, (5, 5), 0, now=0.7) is None and not c.progressed   # step 1
+    choice = c.on_intent(0, 1, expected[1].cell, 0, now=0.8)
+    assert choice is not None and choice.decision.cell == expected[2].cell
+    # UAV 1 silent: UAV 2 decides 0.5 s after the last intent it heard, without it
+    late = IntentChain(2, GreedyPlanner(), deadline_s=0.5, waves=False)
+    late.on_state(states_msg(w), now=0.0)
+    late.on_intent(0, 0, expected[0].cell, 0, now=0.4)
+    assert late.on_deadline(now=0.85) is None
+    assert late.on_deadline(now=0.91) is not None
+
+
 def test_chain_in_waves_waits_for_its_list_only():
     """UAVs 0 and 2 far apart on 40 x 10, UAV 1 next to 0: UAV 2 waits for nobody; UAV 0
     does not take UAV 2's claim (UAV 2 is behind it and did not wait for it), as under strict

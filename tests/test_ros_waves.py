@@ -11,6 +11,7 @@
 """
 import signal
 import time
+from pathlib import Path
 
 import pytest
 
@@ -131,3 +132,27 @@ def test_the_coloured_decision_order_flies_the_headless_mission_over_ros(tmp_pat
               if len(s.decision_order)]
     assert orders[0] == [0, 2, 4, 1, 3]
     assert ros["decision_order"] == "waves"
+
+
+@pytest.mark.skipif(not default_model_path().exists(), reason="no shipped student model")
+def test_a_long_strict_chain_of_students_is_not_cut_short(tmp_path, domain):
+    """Ten student nodes on one host in one strict chain (each waits for every UAV before it),
+    with a round deadline of 0.5 s and chain waits of 0.25 s, less than the chain takes: each
+    wait restarts with every intent it waits for, and no node works ahead on the shared cores
+    (``prepare_while_waiting`` off under ``RosMission``), so no UAV decides without the ones
+    ahead and the swarm flies the headless mission. Before (waits counted from the state, the
+    waiting nodes preparing), the same run had 141 early decisions and took 37 steps, not 43."""
+    from uav_coverage_core.planners.student import StudentPlanner
+    from uav_coverage_core.runner.headless import run_mission, summary
+
+    path = Path(__file__).resolve().parents[1] / "scenarios" / "student10_60x60.yaml"
+    sc = load_scenario(path)
+    m = _fly(path, tmp_path / "run", domain,
+             uav_ids=[u.id for u in sc.uavs], policy="student", deadline_s=0.5,
+             sim_params={"chaining": "strict"})
+    ros = summary_from_bag(m.bag_dir, sc, "student")
+    early = [line for log in (tmp_path / "run" / "logs").glob("uav*.log")
+             for line in log.read_text().splitlines() if "deciding without them" in line]
+    assert not early and not ros["ros"]["missing"], early[:3]
+    head = summary(run_mission(sc, StudentPlanner()))
+    assert ros["trajectories"] == head["trajectories"] and ros["steps"] == head["steps"]

@@ -29,12 +29,14 @@ PARAMS = (
           1, 20),
     Param("retries", 2, "-", "re-asks after an invalid answer, then the expert answers", 0, 10),
     Param("decision_budget_s", 60.0, "s", "longest time for one UAV's decision (all tries); "
-          "keep the simulator's intent_deadline_s above the sum over the UAVs taught",
+          "keep the simulator's intent_deadline_s above it (the simulator waits that long "
+          "for the next intent)",
           0.1, 3600.0),
     Param("max_output_tokens", 0, "tokens", "cap on the answer's length; 0: the server's "
           "default", 0, 1_000_000),
-    Param("intent_deadline_s", 0.5, "s", "longest wait for the intents of UAVs ahead in the "
-          "order that this node does not teach, from the state's arrival", 0.001, 600.0),
+    Param("intent_deadline_s", 0.5, "s", "longest wait for the next intent of the UAVs ahead in "
+          "the order that this node does not teach, from the state's arrival or the last of "
+          "them heard", 0.001, 600.0),
     Param("seed", 0, "-", "seed handed to the teacher at a mission's start", 0, 2**31 - 1),
     Param("min_separation", -1.0, "cells", "closest two UAVs may pass in the air, the "
           "simulator's rule the planner avoids (world.separation); -1: the default (1)",

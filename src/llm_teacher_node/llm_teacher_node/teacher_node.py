@@ -140,8 +140,11 @@ class TeacherNode(Node):
         if uid in self.chains:
             return     # its own: handed to the other chains when it was published
         cell = (int(msg.x), int(msg.y))
-        self._publish_all([(u, chain.on_intent(int(msg.step), uid, cell, int(msg.attempt)))
-                           for u, chain in self.chains.items()])
+        ready = [(u, chain.on_intent(int(msg.step), uid, cell, int(msg.attempt)))
+                 for u, chain in self.chains.items()]
+        if any(c.progressed and c.waiting for c in self.chains.values()):
+            self.timer.reset()       # an awaited intent came: the wait starts again
+        self._publish_all(ready)
 
     def _on_deadline(self) -> None:
         self.timer.cancel()

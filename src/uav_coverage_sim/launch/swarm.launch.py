@@ -52,7 +52,9 @@ def _swarm(context):
                     on_exit=Shutdown(reason="the simulator exited"))]
     policy = {"backend": backend, "intent_deadline_s": deadline / 2,
               # join once every policy node, the simulator (and recorder) hear it
-              "wait_for_subscribers": len(ids) + 1 + (1 if bag else 0)}
+              "wait_for_subscribers": len(ids) + 1 + (1 if bag else 0),
+              # the whole swarm on this host: no node works ahead of the one whose turn it is
+              "prepare_while_waiting": False}
     if model:
         policy["model_path"] = model
     for uid in ids:

@@ -1,8 +1,9 @@
 """The swarm simulator node: the world of one scenario, stepped in lockstep rounds.
 
 Each round: publish ``/swarm/state`` for step t, collect one ``Intent`` per alive UAV on
-``/swarm/intents`` until ``intent_deadline_s`` (a UAV without one stays and is reported in
-``/swarm/status.missing``), send a ``Rejection`` to ``/uavN/rejection`` for every intent that
+``/swarm/intents`` until ``intent_deadline_s`` passes with no new one (counted from the state
+and restarted by every intent accepted, so a long chain of slow deciders is not cut short; a
+UAV without one stays and is reported in ``/swarm/status.missing``), send a ``Rejection`` to ``/uavN/rejection`` for every intent that
 breaks a rule and wait for its new decision (at most ``max_retries`` times, then it stays),
 then step the world and publish t+1. With ``wait_for_arrival`` (MAVLink bridges flying the
 moves) the round also waits until every alive UAV's vehicle has reached its cell of step t
@@ -211,6 +212,8 @@ class SimNode(Node):
             self.get_logger().warning(f"/swarm/intents: {e}", throttle_duration_sec=5.0)
             return
         verdict = r.offer(k.uav_id, k.step, (k.x, k.y), k.attempt, k.plan_fingerprint)
+        if verdict == "accepted" and not r.complete:
+            self.deadline.reset()    # the round waits intent_deadline_s for the next one
         if verdict == "stale":
             self._send_rejection(stale_conflict(k.uav_id, k.step, (k.x, k.y), k.attempt, r.step),
                                  k.step)

@@ -8,5 +8,6 @@
     ort_threads: 1            # [threads] ONNX Runtime intra-op threads (spinning off)
     intent_deadline_s: 0.5    # [s] wait for the UAVs ahead; below the simulator's deadline
     seed: 0                   # [-] seed of seeded backends
+    prepare_while_waiting: true  # [-] work ahead while the UAVs ahead decide (own computer)
     wait_for_subscribers: 0   # [-] /swarm/intents subscriptions to wait for before joining
     start_timeout_s: 30.0     # [s] join anyway after this long

@@ -5,8 +5,9 @@ it resolves to ``/uav3/rejection``. The swarm-wide bus is absolute on purpose: e
 hear the same ``/swarm/state`` and share one sequencing topic ``/swarm/intents``, whatever its
 namespace. On a state for step t it decides at once if it waits for nobody, else once the
 intents of the UAVs it waits for are in (all ahead of it in the decision order, or with
-decision waves the state's wait list for its UAV) or ``intent_deadline_s`` has passed since
-the state arrived (``uav_coverage_core.planners.chain.IntentChain``), and publishes its
+decision waves the state's wait list for its UAV) or ``intent_deadline_s`` has passed with
+no news: since the state, or since the last intent it waits for if that came later
+(``uav_coverage_core.planners.chain.IntentChain``), and publishes its
 ``Intent`` (the cell and the fingerprint of its onboard plan; the candidates' values only on
 ``/swarm/intent_values`` and only with ``publish_values``, to keep the radio link small). On a
 ``Rejection`` of its current attempt it decides again without the blocked cells.
@@ -39,10 +40,16 @@ PARAMS = (
           + ", ".join(planner_names()) + ") or a registered backend such as onnx"),
     Param("model_path", "", "path", "model file of a learned backend (onnx); empty otherwise"),
     Param("ort_threads", 1, "threads", "ONNX Runtime intra-op threads (spinning off)", 1, 64),
-    Param("intent_deadline_s", 0.5, "s", "longest wait for the intents of the UAVs ahead in "
-          "the order, from the state's arrival; keep it below the simulator's deadline",
+    Param("intent_deadline_s", 0.5, "s", "longest wait for the next intent of the UAVs ahead "
+          "in the order, from the state's arrival or the last of them heard; keep it below "
+          "the simulator's deadline",
           0.001, 60.0),
     Param("seed", 0, "-", "seed of seeded backends (random)", 0, 2**31 - 1),
+    Param("prepare_while_waiting", True, "-", "while the UAVs ahead decide, do the part of "
+          "the decision their claims do not change (the student's lane-plan update and "
+          "conv part): a shorter round where each drone has its own computer; false where "
+          "many nodes share one host (run --ros, the launch file), since there it takes the "
+          "CPU from the UAV whose turn it is"),
     Param("min_separation", -1.0, "cells", "closest two UAVs may pass in the air, the "
           "simulator's rule the planner avoids (world.separation); -1: the default (1)",
           -1.0, 3.0),
@@ -126,8 +133,8 @@ class PolicyNode(Node):
         if self.chain.waiting:
             self.timer.reset()
         self._publish(choice)
-        if self.chain.waiting:        # the claim-free part of the decision while it waits
-            self.chain.prepare()
+        if self.chain.waiting and self.p["prepare_while_waiting"]:
+            self.chain.prepare()      # the claim-free part of the decision while it waits
 
     def _on_intent(self, data: bytes) -> None:
         try:
@@ -135,7 +142,10 @@ class PolicyNode(Node):
         except ValueError as e:
             self.get_logger().warning(f"/swarm/intents: {e}", throttle_duration_sec=5.0)
             return
-        self._publish(self.chain.on_intent(k.step, k.uav_id, (k.x, k.y), k.attempt))
+        choice = self.chain.on_intent(k.step, k.uav_id, (k.x, k.y), k.attempt)
+        if choice is None and self.chain.progressed:
+            self.timer.reset()       # an awaited intent came: the wait starts again
+        self._publish(choice)
 
     def _on_deadline(self) -> None:
         self.timer.cancel()

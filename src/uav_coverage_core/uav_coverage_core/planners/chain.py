@@ -4,7 +4,10 @@ At step t the UAVs decide in the state's ``decision_order``. The first decides a
 k-th decides once it holds the intents of the k-1 before it for step t (strict chaining), or
 with decision waves only those of its wait list in the state (``wait_count`` / ``wait_for``,
 ``planners.waves``: the earlier UAVs whose claims can change its decision), or once
-``deadline_s`` has passed since the state arrived, with what it has. The cells claimed by the
+``deadline_s`` has passed with no news, with what it has. The wait is counted from the
+state's arrival or from the last intent it heard from a UAV it waits for, whichever is later:
+a long chain of deciders that are slow but alive (30 UAVs on one host) is never cut short,
+so the mission stays the headless one, while a UAV that sends nothing costs one deadline. The cells claimed by the
 intents it holds are never picked (``planners.base.decide_one``). After a rejection it decides
 again with the rejection's blocked cells excluded. The policy node (one chain) and the teacher
 node (one per UAV it teaches) feed this class messages and a clock and publish what it
@@ -57,7 +60,9 @@ class IntentChain:
         self.order: tuple[int, ...] = ()   # its decision order
         self._snap: Optional[Snapshot] = None
         self.state_t = 0.0                 # monotonic [s] when the state arrived
+        self.progress_t = 0.0              # ... or, if later, the last awaited intent came
         self.waiting = False               # a state is in and this UAV has not decided yet
+        self.progressed = False            # the last on_intent restarted the wait
         self.before: tuple[int, ...] = ()  # UAVs it waits for (ahead of it in the order)
         self.attempt = 0
         self.intents: dict[int, dict[int, tuple[Cell, int]]] = {}  # step -> uav -> (cell, attempt)
@@ -78,6 +83,7 @@ class IntentChain:
         snap = self._decode(msg)     # ValueError (a corrupt state): nothing changes here
         self.msg, self.step, self.order, self._snap = msg, step, tuple(order), snap
         self.state_t = time.monotonic() if now is None else now
+        self.progress_t = self.state_t
         if self.waves:
             self.before = wait_list_of(order, getattr(msg, "wait_count", ()),
                                        getattr(msg, "wait_for", ()), self.uav_id)
@@ -89,7 +95,9 @@ class IntentChain:
 
     def on_intent(self, step: int, uav_id: int, cell: Cell, attempt: int,
                   now: Optional[float] = None) -> Optional[Choice]:
-        """An intent heard on the sequencing topic (its own ones included)."""
+        """An intent heard on the sequencing topic (its own ones included). One from a UAV
+        this one waits for restarts the wait (``progressed`` tells the caller's timer)."""
+        self.progressed = False
         if uav_id == self.uav_id:
             return None
         per_step = self.intents.setdefault(int(step), {})
@@ -97,7 +105,11 @@ class IntentChain:
         if known is None or attempt >= known[1]:
             per_step[uav_id] = ((int(cell[0]), int(cell[1])), int(attempt))
         if step == self.step:
-            return self._maybe_decide(time.monotonic() if now is None else now)
+            now = time.monotonic() if now is None else now
+            if self.waiting and uav_id in self.before:
+                self.progress_t = max(self.progress_t, now)
+                self.progressed = True
+            return self._maybe_decide(now)
         return None
 
     def on_deadline(self, now: Optional[float] = None) -> Optional[Choice]:
@@ -137,9 +149,10 @@ class IntentChain:
         return tuple(u for u in self.before if u not in have)
 
     def time_left(self, now: Optional[float] = None) -> float:
-        """Seconds [s] until the wait for the UAVs ahead is over (<= 0: over)."""
+        """Seconds [s] until the wait for the UAVs ahead is over (<= 0: over): ``deadline_s``
+        after the state came or the last intent it waits for, whichever is later."""
         now = time.monotonic() if now is None else now
-        return self.state_t + self.deadline_s - now
+        return self.progress_t + self.deadline_s - now
 
     def _maybe_decide(self, now: float) -> Optional[Choice]:
         if not self.waiting:

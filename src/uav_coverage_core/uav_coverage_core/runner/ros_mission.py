@@ -250,7 +250,10 @@ class RosMission:
         hearers = len(set(self.uav_ids) | {int(uid)}) + 1 + (1 if self.record else 0)
         params = {"uav_id": int(uid), "backend": self.policy, "intent_deadline_s": float(wait),
                   "wait_for_subscribers": hearers, "publish_values": bool(self.record_values),
-                  "min_separation": self.min_separation(), **self.policy_params}
+                  "min_separation": self.min_separation(),
+                  # every node shares this host's cores: no work ahead of the UAV whose turn
+                  # it is (policy_node's prepare_while_waiting)
+                  "prepare_while_waiting": False, **self.policy_params}
         self.killed.discard(f"uav{uid}")
         return self._start(f"uav{uid}", "uav_policy_node", "policy_node",
                            namespace=f"/uav{uid}", params=params)
