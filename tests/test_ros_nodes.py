@@ -21,6 +21,12 @@ def domain():
     d.release()
 
 
+def simulator_alone(sc, tmp_path, domain, record: bool) -> RosMission:
+    """The simulator (and the recorder) with no policy node: each round ends at 0.1 s."""
+    return RosMission(sc, tmp_path / "run", uav_ids=(), deadline_s=0.1, record=record,
+                      domain=domain, sim_params={"start_timeout_s": 0.5, "start_settle_s": 0.0})
+
+
 def test_late_subscriber_gets_the_latched_map(tmp_path, domain):
     sc = tmp_path / "static.yaml"
     sc.write_text("name: latched\nseed: 2\ngrid: {width: 9, height: 7}\nthreshold: 0.99\n"
@@ -28,9 +34,7 @@ def test_late_subscriber_gets_the_latched_map(tmp_path, domain):
                   "uavs:\n  - {id: 0, radius: 1, start: [0, 0]}\n")
     # no policy node: every round ends at its (short) deadline, the UAV stays, the obstacles
     # never change, so /occupancy goes out once, at step 0
-    mission = RosMission(sc, tmp_path / "run", uav_ids=(), deadline_s=0.1, record=False,
-                         domain=domain, sim_params={"start_timeout_s": 0.5,
-                                                    "start_settle_s": 0.0})
+    mission = simulator_alone(sc, tmp_path, domain, record=False)
     with mission:
         mission.start()
         mission.wait_until(lambda s: s["step"] >= 5, 60, "step 5")
@@ -130,9 +134,7 @@ def test_the_recorder_asks_for_what_each_simulator_topic_offers(tmp_path, domain
     sc.write_text("name: qos\nseed: 2\ngrid: {width: 9, height: 7}\nthreshold: 0.99\n"
                   "max_steps: 200\nuavs:\n  - {id: 0, radius: 1, start: [0, 0]}\n")
     topics = ["/swarm/state", "/swarm/status", "/occupancy", "/coverage", "/swarm/markers"]
-    mission = RosMission(sc, tmp_path / "run", uav_ids=(), deadline_s=0.1, record=True,
-                         domain=domain, sim_params={"start_timeout_s": 0.5,
-                                                    "start_settle_s": 0.0})
+    mission = simulator_alone(sc, tmp_path, domain, record=True)
     with mission:
         mission.start()
         mission.wait_until(lambda s: s["step"] >= 2, 60, "step 2")
