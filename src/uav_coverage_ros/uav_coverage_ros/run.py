@@ -42,6 +42,16 @@ def cleanup(*steps: Callable[[], None]) -> None:
     hold_signals()   # rclpy's shutdown puts back the handlers it found
 
 
+def shut_down_mid_spin(error: Exception) -> bool:
+    """Whether ``error`` is rclpy's ``RCLError`` of a spin that a SIGINT's context shutdown
+    overtook (the executor setting up its wait just after the handler shut the context down:
+    "failed to create timer: the given context is not valid"): a shutdown, not a fault."""
+    import rclpy
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+    return isinstance(error, _rclpy.RCLError) and not rclpy.ok()
+
+
 def run_node(factory, name: str, args=None) -> None:
     """The ``main()`` of a node that spins on its own: init, build the node with
     ``factory()``, spin; a ``ParamError`` is logged (in the node's namespace) and exits 2;
@@ -61,6 +71,9 @@ def run_node(factory, name: str, args=None) -> None:
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception as e:   # noqa: BLE001 - only the shutdown race is swallowed
+        if not shut_down_mid_spin(e):
+            raise
     finally:
         hold_signals()   # first: a second SIGINT may already be on its way
         steps = []

@@ -53,7 +53,7 @@ from uav_coverage_ros.intent_cdr import read_intent
 from uav_coverage_ros.names import (INTENT_TOPIC, STATE_TOPIC, STATUS_TOPIC, rejection_topic,
                                     uav_namespace)
 from uav_coverage_ros.params import ParamError, declare_all
-from uav_coverage_ros.run import cleanup, error_logger
+from uav_coverage_ros.run import cleanup, error_logger, shut_down_mid_spin
 
 from . import messages
 from .arrival import Arrivals, subscribe_flags
@@ -372,6 +372,9 @@ def _spin_quietly(executor) -> None:
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception as e:   # noqa: BLE001 - only the shutdown race is swallowed
+        if not shut_down_mid_spin(e):
+            raise
 
 
 def main(args=None):
@@ -397,6 +400,9 @@ def main(args=None):
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception as e:   # noqa: BLE001 - only the shutdown race is swallowed
+        if not shut_down_mid_spin(e):
+            raise
     finally:
         # a second SIGINT (launch sends one) must not break the cleanup: run.cleanup holds it
         cleanup(lambda: requests.close("the simulator is shutting down"),
