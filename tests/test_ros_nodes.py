@@ -117,7 +117,9 @@ while time.monotonic() < end:
                'sub': sorted({(i.node_name, int(i.qos_profile.durability))
                               for i in node.get_subscriptions_info_by_topic(t)})}
            for t in topics}
-    if all(any(n == 'recorder_node' for n, _ in v['sub']) and v['pub'] for v in out.values()):
+    # until both ends are known by name (discovery may list an endpoint before its node)
+    if all(any(n == 'recorder_node' for n, _ in v['sub'])
+           and any(n == 'sim_node' for n, _ in v['pub']) for v in out.values()):
         break
 print(json.dumps(out))
 """
