@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import signal
 import sys
+from contextlib import contextmanager
 from typing import Callable
 
 from .params import ParamError
@@ -52,28 +53,38 @@ def shut_down_mid_spin(error: Exception) -> bool:
     return isinstance(error, _rclpy.RCLError) and not rclpy.ok()
 
 
+@contextmanager
+def ending_quietly_on_shutdown():
+    """Around a node's spin: Ctrl-C, SIGTERM, an external shutdown and the shutdown race
+    (``shut_down_mid_spin``) end the block quietly; any other error goes on up."""
+    from rclpy.executors import ExternalShutdownException
+
+    try:
+        yield
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception as e:   # noqa: BLE001 - only the shutdown race is swallowed
+        if not shut_down_mid_spin(e):
+            raise
+
+
 def run_node(factory, name: str, args=None) -> None:
     """The ``main()`` of a node that spins on its own: init, build the node with
     ``factory()``, spin; a ``ParamError`` is logged (in the node's namespace) and exits 2;
     Ctrl-C, SIGTERM and an external shutdown end quietly (a second Ctrl-C too); the node's
     ``close()`` (if it has one) runs before it is destroyed."""
     import rclpy
-    from rclpy.executors import ExternalShutdownException
 
     rclpy.init(args=args)
     node = None
     code = 0
     try:
-        node = factory()
-        rclpy.spin(node)
+        with ending_quietly_on_shutdown():
+            node = factory()
+            rclpy.spin(node)
     except ParamError as e:
         error_logger(name).error(str(e))
         code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception as e:   # noqa: BLE001 - only the shutdown race is swallowed
-        if not shut_down_mid_spin(e):
-            raise
     finally:
         hold_signals()   # first: a second SIGINT may already be on its way
         steps = []

@@ -39,7 +39,7 @@ import time
 from types import SimpleNamespace
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from nav_msgs.msg import OccupancyGrid
 from uav_coverage_msgs.msg import AgentStates, Intent, MissionStatus, Rejection
@@ -53,7 +53,7 @@ from uav_coverage_ros.intent_cdr import read_intent
 from uav_coverage_ros.names import (INTENT_TOPIC, STATE_TOPIC, STATUS_TOPIC, rejection_topic,
                                     uav_namespace)
 from uav_coverage_ros.params import ParamError, declare_all
-from uav_coverage_ros.run import cleanup, error_logger, shut_down_mid_spin
+from uav_coverage_ros.run import cleanup, ending_quietly_on_shutdown, error_logger
 
 from . import messages
 from .arrival import Arrivals, subscribe_flags
@@ -368,13 +368,8 @@ class SimNode(Node):
 
 def _spin_quietly(executor) -> None:
     """The services thread: spin until the executor or the context shuts down."""
-    try:
+    with ending_quietly_on_shutdown():
         executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception as e:   # noqa: BLE001 - only the shutdown race is swallowed
-        if not shut_down_mid_spin(e):
-            raise
 
 
 def main(args=None):
@@ -386,23 +381,19 @@ def main(args=None):
     svc_thread = None
     code = 0
     try:
-        node = SimNode(requests)
-        services = SimServices(requests, wait_s=max(30.0, 3 * node.p["intent_deadline_s"]))
-        svc_executor.add_node(services)
-        svc_thread = threading.Thread(target=_spin_quietly, args=(svc_executor,),
-                                      name="sim_services", daemon=True)
-        svc_thread.start()
-        executor.add_node(node)
-        while rclpy.ok() and not node.finished:
-            executor.spin_once(timeout_sec=0.5)
+        with ending_quietly_on_shutdown():
+            node = SimNode(requests)
+            services = SimServices(requests, wait_s=max(30.0, 3 * node.p["intent_deadline_s"]))
+            svc_executor.add_node(services)
+            svc_thread = threading.Thread(target=_spin_quietly, args=(svc_executor,),
+                                          name="sim_services", daemon=True)
+            svc_thread.start()
+            executor.add_node(node)
+            while rclpy.ok() and not node.finished:
+                executor.spin_once(timeout_sec=0.5)
     except ParamError as e:
         error_logger("sim_node").error(str(e))
         code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception as e:   # noqa: BLE001 - only the shutdown race is swallowed
-        if not shut_down_mid_spin(e):
-            raise
     finally:
         # a second SIGINT (launch sends one) must not break the cleanup: run.cleanup holds it
         cleanup(lambda: requests.close("the simulator is shutting down"),
