@@ -1,4 +1,5 @@
-"""The swarm-wide topic names, in one place for the nodes, the bag writer, reader and recorder.
+"""The swarm-wide topic names and their message types, in one place for the nodes, the bag
+writer, reader and recorder (no ROS or rosbags import: every node loads it).
 
 Absolute on purpose: every UAV must hear one state and share one sequencing topic, whatever
 its namespace. Per-UAV topics are relative (``rejection`` resolves to ``/uavN/rejection``)."""
@@ -9,6 +10,13 @@ INTENT_TOPIC = "/swarm/intents"
 INTENT_VALUES_TOPIC = "/swarm/intent_values"
 STATUS_TOPIC = "/swarm/status"
 REJECTION = "rejection"
+
+MSG_PACKAGE = "uav_coverage_msgs"
+STATES_TYPE = f"{MSG_PACKAGE}/msg/AgentStates"
+INTENT_TYPE = f"{MSG_PACKAGE}/msg/Intent"
+STATUS_TYPE = f"{MSG_PACKAGE}/msg/MissionStatus"
+ACTION_VALUE_TYPE = f"{MSG_PACKAGE}/msg/ActionValue"
+AGENT_STATE_TYPE = f"{MSG_PACKAGE}/msg/AgentState"
 
 
 def uav_namespace(uav_id: int) -> str:

@@ -24,7 +24,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from uav_coverage_core.topics import INTENT_TOPIC, INTENT_VALUES_TOPIC, STATE_TOPIC, STATUS_TOPIC
+from uav_coverage_core.topics import (INTENT_TOPIC, INTENT_TYPE, INTENT_VALUES_TOPIC,
+                                     STATE_TOPIC, STATES_TYPE, STATUS_TOPIC, STATUS_TYPE)
 
 STATE = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                    durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -48,10 +49,10 @@ class Published(NamedTuple):
 
 # Mission topics recorded from the start, with their publishers' profiles
 MISSION_TOPICS: dict[str, Published] = {
-    STATE_TOPIC: Published("uav_coverage_msgs/msg/AgentStates", STATE_PUB),
-    INTENT_TOPIC: Published("uav_coverage_msgs/msg/Intent", INTENTS),
-    INTENT_VALUES_TOPIC: Published("uav_coverage_msgs/msg/Intent", INTENTS),
-    STATUS_TOPIC: Published("uav_coverage_msgs/msg/MissionStatus", LATCHED),
+    STATE_TOPIC: Published(STATES_TYPE, STATE_PUB),
+    INTENT_TOPIC: Published(INTENT_TYPE, INTENTS),
+    INTENT_VALUES_TOPIC: Published(INTENT_TYPE, INTENTS),
+    STATUS_TOPIC: Published(STATUS_TYPE, LATCHED),
     "/occupancy": Published("nav_msgs/msg/OccupancyGrid", LATCHED),
     "/coverage": Published("nav_msgs/msg/OccupancyGrid", LATCHED),
     "/swarm/markers": Published("visualization_msgs/msg/MarkerArray", RELIABLE),

@@ -15,16 +15,11 @@ from typing import Optional
 
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-MSG_PACKAGE = "uav_coverage_msgs"
+# the mission topics and their types (``topics``: re-exported for the writer and the reader)
+from ..topics import (ACTION_VALUE_TYPE, AGENT_STATE_TYPE, INTENT_TOPIC,  # noqa: F401
+                      INTENT_TYPE, MSG_PACKAGE, STATE_TOPIC, STATES_TYPE, STATUS_TOPIC,
+                      STATUS_TYPE)
 
-# the mission topics and their types (one place for the writer, the reader and the recorder)
-from ..topics import INTENT_TOPIC, STATE_TOPIC, STATUS_TOPIC  # noqa: E402 (re-exported)
-
-STATES_TYPE = f"{MSG_PACKAGE}/msg/AgentStates"
-INTENT_TYPE = f"{MSG_PACKAGE}/msg/Intent"
-STATUS_TYPE = f"{MSG_PACKAGE}/msg/MissionStatus"
-ACTION_VALUE_TYPE = f"{MSG_PACKAGE}/msg/ActionValue"
-AGENT_STATE_TYPE = f"{MSG_PACKAGE}/msg/AgentState"
 MISSION_TOPICS: tuple[tuple[str, str], ...] = (
     (STATE_TOPIC, STATES_TYPE),
     (INTENT_TOPIC, INTENT_TYPE),
