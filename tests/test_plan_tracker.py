@@ -134,3 +134,27 @@ def test_flying_student_inputs_equal_the_training_rows_of_its_bag(tmp_path):
         plan_used += int(f.actions[:, A["plan_steps"]].max() > 0)
     assert plan_used > 0                 # the plan feature is live, not a constant 0
     assert read_mission(tmp_path / "ep_00000").steps
+
+
+
+def test_a_uav_in_transit_towards_its_next_waypoint_keeps_the_plan():
+    """A route's next waypoint can lie several moves away (the waypoints between were swept
+    already and are skipped). Every move that gets UAV 1 closer to it follows the plan, even
+    through cells that are not waypoints (a zigzag): no new plan. Moving away from it, far
+    off the route, is off the plan: a new one."""
+    world = World(Scenario("transit", 1, 40, 6, (UavSpec(0, 1, (0, 0)), UavSpec(1, 1, (1, 0))),
+                           max_steps=100))
+    plan = PlanTracker()
+    plan.costs(snapshot_roundtrip(world.snapshot()), 1)
+    track = plan._expert._state.tracks[1]
+    track.route, track.ptr = [(x, 1) for x in range(20, 40)], 0      # a far lane
+    for k in range(5):
+        x, y = world.snapshot().agent(1).cell
+        world.apply({0: (0, 0), 1: (x + 1, 1 - y)})                  # closer, a zigzag
+        plan.costs(snapshot_roundtrip(world.snapshot()), 1)
+        assert world.snapshot().agent(1).cell == (x + 1, 1 - y)
+        assert plan.plans_made == 1, (k, plan._expert.last_replan_reason)
+    x, y = world.snapshot().agent(1).cell
+    world.apply({0: (0, 0), 1: (x - 1, y)})
+    plan.costs(snapshot_roundtrip(world.snapshot()), 1)
+    assert plan.plans_made == 2 and "off its route" in plan._expert.last_replan_reason

@@ -44,7 +44,7 @@ from ..world.grid import Cell
 from .episodes import (RUN_BAG, RUN_TEACHER_BAGS, episode_id, find_episodes,  # noqa: F401
                        is_run_folder, mission_source)
 
-CACHE_VERSION = 1
+CACHE_VERSION = 2    # 2: the lane plan counts a move towards the next waypoint as following it
 DEFAULT_CACHE = ".feature_cache"     # under the data folder (hidden: find_bags skips it)
 DROP_REASONS = ("candidates_differ", "bad_scores", "no_candidates")
 SPLITS = ("train", "val", "test")

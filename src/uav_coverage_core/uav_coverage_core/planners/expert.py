@@ -18,7 +18,8 @@ free move scores 100, a move that loses one step's worth of coverage about 37. B
 The plan is kept across steps but always checked against the snapshot: it is made again when
 the UAVs (ids, radii) change (failure, join), when covered cells were lost (``lose_coverage``),
 when a step was skipped or the planner was restarted, or when a UAV that did not follow the
-expert's advice (another policy moved it) is far from its route, or when the snapshot's
+expert's advice (another policy moved it) is far from its route and got no closer to its next
+waypoint (a move towards a waypoint several moves away follows the plan), or when the snapshot's
 ``plan_epoch`` is not the one the plan was made at. A waypoint that stays out of reach
 (blocked twice, or under an obstacle) is given up, and waypoints whose footprint holds no
 uncovered cell any more are skipped.
@@ -38,6 +39,10 @@ from .base import ActionValues, Planner, blocked_cells
 from .expert_lanes import make_plan
 from .expert_partition import Rect
 from .greedy import box_counts, nearest_distance, summed_area
+
+
+def _cheb(a: Cell, b: Cell) -> int:
+    return max(abs(a[0] - b[0]), abs(a[1] - b[1]))
 
 
 def step_rate(r: int) -> int:
@@ -147,6 +152,11 @@ class ExpertPlanner(Planner):
         h, w = uncovered.shape
         for a in snap.agents:
             tr = st.tracks[a.id]
+            # a UAV that got closer to its next waypoint follows the plan (a transit to a
+            # waypoint several moves away passes cells that are not waypoints)
+            wp = tr.target
+            closer = (wp is not None and tr.last_cell is not None
+                      and _cheb(a.cell, wp) < _cheb(tr.last_cell, wp))
             window = tr.route[tr.ptr:tr.ptr + 3]
             if a.cell in window:
                 tr.ptr += window.index(a.cell) + 1
@@ -163,7 +173,7 @@ class ExpertPlanner(Planner):
                     break
                 tr.ptr += 1
             ahead = tr.route[tr.ptr:tr.ptr + 8]
-            followed = a.cell in (tr.on_route, tr.advised, tr.last_cell)
+            followed = closer or a.cell in (tr.on_route, tr.advised, tr.last_cell)
             tr.last_cell = a.cell
             if ahead and not followed and min(
                     max(abs(c[0] - a.cell[0]), abs(c[1] - a.cell[1])) for c in ahead

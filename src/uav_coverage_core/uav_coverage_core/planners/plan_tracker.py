@@ -9,7 +9,9 @@ keeps that plan across a mission and gives those costs.
 It is the expert's own plan bookkeeping (without its memory of what it advised, so the plan
 depends on the snapshots alone), run beside whichever policy flies: it is made from the
 snapshot at the first decision (and again when the UAVs change, covered cells are lost, a step
-is skipped, or a UAV is far from its route), and it follows the UAVs wherever they actually go.
+is skipped, or a UAV is far from its route and got no closer to its next waypoint), and it
+follows the UAVs wherever they actually go. A move towards a waypoint several moves away,
+through cells that are not waypoints, follows the plan: a plan follower in transit keeps it.
 Every input is in the snapshot and the earlier claims, and the plan is deterministic, so every
 policy node of a swarm, the headless runner and the training pipeline (which replays each
 episode's steps in order) compute the same costs.
