@@ -67,3 +67,33 @@ def test_train_init_onnx_starts_from_the_exported_weights(tmp_path):
                 "--threads", "1", "--no-progress", "--no-tensorboard", "--no-export",
                 "--init-onnx", str(tmp_path / "missing.onnx")])
     assert bad == 2
+
+
+def test_init_onnx_with_other_conv_widths_keeps_the_rest_of_the_network(tmp_path):
+    """``--cnn-channels`` other than the file's: the spatial encoder starts fresh at the new
+    widths, every other weight is the file's, and the export says the new widths."""
+    feats = _features()
+    cal = [batch_tensors(collate(feats[:4]))]
+    cfg, tensors, _ = onnx_state(MODEL)
+    net = load_onnx_student(MODEL, cal, cnn_channels=(8, 8, 16))
+    assert net.spatial_encoder_fresh and net.config.cnn_channels == (8, 8, 16)
+    assert net.config.d == cfg.d and net.cnn[8].weight.shape == (16, 8, 3, 3)
+    sd = net.state_dict()
+    for name in ("head.0.weight", "gat1.lin_l.weight", "gat2.att", "action_mlp.0.bias",
+                 "cross.in_proj_weight"):
+        assert np.array_equal(sd[name].numpy(), tensors[name]), name
+    same = load_onnx_student(MODEL, cal, cnn_channels=cfg.cnn_channels)
+    assert not same.spatial_encoder_fresh
+
+    data = tmp_path / "bags"
+    collect(data, CollectConfig(teacher="expert", seed=6, sides=(12,), radii=(1, 2),
+                                uavs=(1, 3), max_steps=40, compare_greedy=False), 3,
+            progress=False)
+    run = tmp_path / "run"
+    assert main(["train", "--data", str(data), "--out", str(run), "--epochs", "1",
+                 "--threads", "1", "--no-progress", "--no-tensorboard",
+                 "--init-onnx", str(MODEL), "--cnn-channels", "8", "8", "16"]) == 0
+    student = StudentPlanner(run / "student.onnx", watch=False)
+    assert json.loads(student.metadata["model_config"])["cnn_channels"] == [8, 8, 16]
+    assert main(["train", "--data", str(data), "--out", str(tmp_path / "bad"), "--epochs", "1",
+                 "--cnn-channels", "8", "16"]) == 2

@@ -18,12 +18,14 @@ import pytest
 import torch
 
 from uav_coverage_core.bags.reader import iter_decisions, read_mission
+from uav_coverage_core.bench.common import repo_root
 from uav_coverage_core.cli.main import main
 from uav_coverage_core.features.encoder import FEATURE_VERSION, encode
 from uav_coverage_core.features.onnx_io import META_FEATURE_VERSION, META_TRAINING_DATA
 from uav_coverage_core.learning import dataset as ds
 from uav_coverage_core.learning.config import TrainArgs
 from uav_coverage_core.learning.dagger import TorchStudentPlanner
+from uav_coverage_core.learning.from_onnx import onnx_state
 from uav_coverage_core.learning.train import (CSV_FIELDS, load_checkpoint,
                                               model_from_checkpoint, train)
 from uav_coverage_core.planners.base import ActionValues, blocked_cells, choose, decide_team
@@ -168,6 +170,10 @@ def test_cli_run_writes_checkpoints_logs_metrics_curves_and_model(cli_run):
 
 def test_exported_model_flies_valid_decisions(cli_run):
     planner = StudentPlanner(cli_run / "student.onnx", watch=False)
+    # a run with the defaults builds the shipped student's conv widths, not the paper's
+    assert tuple(json.loads(planner.metadata["model_config"])["cnn_channels"]) == \
+        TrainArgs().cnn_channels == tuple(onnx_state(repo_root() / "models" /
+                                                     "student.onnx")[0].cnn_channels)
     summary = json.loads(planner.metadata[META_TRAINING_DATA])
     assert summary["train"]["rows"] > 0 and summary["feature_version"] == FEATURE_VERSION
     model = model_from_checkpoint(load_checkpoint(cli_run / "checkpoints" / "best.pt"))

@@ -97,10 +97,16 @@ class TrainArgs:
     init_onnx: str = ""
     """start from the weights of this exported student (.onnx, e.g. models/student.onnx)
     instead of random ones: fine-tuning when its training run is gone (empty: random)"""
+    cnn_channels: tuple[int, ...] = (16, 32, 64)
+    """output channels of the spatial encoder's three conv blocks (the shipped student's; the
+    paper's 64 128 256 fly no better here and are most of a drone's decision time); with
+    --init-onnx of other widths the spatial encoder starts fresh and every other weight is
+    taken from the file"""
 
     def __post_init__(self):
         self.dagger_sides = tuple(int(s) for s in self.dagger_sides)
         self.exclude_uavs = tuple(sorted({int(n) for n in self.exclude_uavs}))
+        self.cnn_channels = tuple(int(c) for c in self.cnn_channels)
         self.validate()
 
     def validate(self) -> None:
@@ -127,6 +133,9 @@ class TrainArgs:
             raise ValueError(f"dagger_episodes must be <= 100000, got {self.dagger_episodes}")
         if not self.dagger_sides or min(self.dagger_sides) < 2:
             raise ValueError(f"dagger_sides must be grid sides >= 2, got {self.dagger_sides}")
+        if len(self.cnn_channels) != 3 or min(self.cnn_channels) < 1:
+            raise ValueError(f"cnn_channels must be three widths >= 1 (e.g. 64 128 256), got "
+                             f"{self.cnn_channels}")
         if self.exclude_uavs and self.exclude_uavs[0] < 1:
             raise ValueError(f"exclude_uavs must be team sizes >= 1, got {self.exclude_uavs}")
         lo, hi = TABLE2_UAVS

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Iterable
+from typing import Iterable, Optional
 
 import numpy as np
 import torch
@@ -65,12 +65,22 @@ def onnx_state(path: str | Path) -> tuple[ModelConfig, dict[str, np.ndarray], se
     return cfg, out, folded
 
 
+SPATIAL_ENCODER = ("cnn.", "spatial_proj.")   # what other conv widths leave fresh
+
+
 @torch.no_grad()
-def load_onnx_student(path: str | Path, calibration: Iterable[dict[str, torch.Tensor]]
-                      ) -> StudentNet:
+def load_onnx_student(path: str | Path, calibration: Iterable[dict[str, torch.Tensor]],
+                      cnn_channels: Optional[tuple[int, ...]] = None) -> StudentNet:
     """A ``StudentNet`` with the weights of the exported ``path``; ``calibration`` yields input
-    dicts (``batch_tensors``) over which the folded BatchNorms are made the identity."""
+    dicts (``batch_tensors``) over which the folded BatchNorms are made the identity.
+    ``cnn_channels`` other than the file's: that network, its spatial encoder (the conv
+    blocks and their projection) freshly initialised, every other weight from the file."""
     cfg, tensors, folded = onnx_state(path)
+    fresh = cnn_channels is not None and tuple(cnn_channels) != cfg.cnn_channels
+    if fresh:
+        cfg = ModelConfig.from_dict({**cfg.to_dict(), "cnn_channels": tuple(cnn_channels)})
+        tensors = {k: v for k, v in tensors.items() if not k.startswith(SPATIAL_ENCODER)}
+        folded = set()
     net = StudentNet(cfg)
     sd = net.state_dict()
     for name in sd:
@@ -80,7 +90,8 @@ def load_onnx_student(path: str | Path, calibration: Iterable[dict[str, torch.Te
                 raise ValueError(f"{path}: {name} has shape {tuple(t.shape)}, the network "
                                  f"{tuple(sd[name].shape)}")
             sd[name] = t.to(sd[name].dtype)
-    missing = [n for n in sd if n not in tensors and n.rsplit(".", 1)[0] not in folded]
+    missing = [n for n in sd if n not in tensors and n.rsplit(".", 1)[0] not in folded
+               and not (fresh and n.startswith(SPATIAL_ENCODER))]
     if missing:
         raise ValueError(f"{path}: no weights for {', '.join(missing[:5])}")
     for bn in folded:                       # identity to start with (calibrated below)
@@ -90,6 +101,9 @@ def load_onnx_student(path: str | Path, calibration: Iterable[dict[str, torch.Te
         sd[f"{bn}.bias"] = sd[f"{bn}.bias"]          # the folded conv's bias
     net.load_state_dict(sd)
     net.eval()
+    net.spatial_encoder_fresh = fresh
+    if fresh:
+        return net
     batches = list(calibration)
     if not batches:
         raise ValueError("load_onnx_student needs at least one calibration batch")
@@ -118,9 +132,12 @@ def load_onnx_student(path: str | Path, calibration: Iterable[dict[str, torch.Te
     return net
 
 
-def initial_model(path: str | Path, samples, batch_size: int = 32, batches: int = 8) -> StudentNet:
+def initial_model(path: str | Path, samples, batch_size: int = 32, batches: int = 8,
+                  cnn_channels: Optional[tuple[int, ...]] = None) -> tuple[StudentNet, bool]:
     """``load_onnx_student`` calibrated on the first ``batches`` batches of ``samples`` (a
-    ``dataset.SampleSet``), in training mode; ValueError naming the file if it cannot load."""
+    ``dataset.SampleSet``), in training mode, and whether its spatial encoder came from the
+    file too (False: ``cnn_channels`` differ, it starts fresh); ValueError naming the file if
+    it cannot load."""
     from ..features.batch import group_by_grid
     from .model import batch_tensors
 
@@ -134,7 +151,7 @@ def initial_model(path: str | Path, samples, batch_size: int = 32, batches: int 
         if len(cal) >= batches:
             break
     try:
-        net = load_onnx_student(path, cal)
+        net = load_onnx_student(path, cal, cnn_channels)
     except Exception as e:  # onnx raises several types for a bad file
         raise ValueError(f"--init-onnx {path}: cannot take its weights ({e})") from e
-    return net.train()
+    return net.train(), not net.spatial_encoder_fresh

@@ -4,8 +4,9 @@ Inputs are the tensors of ``features.onnx_io.ONNX_INPUTS`` (``forward``'s argume
 those names); the output is ``q (B, K)``, Q scaled to [0, 1] (teacher Q / 100) for each
 candidate, ``MASKED_Q`` where ``action_mask`` is False. N, K and G are free (G >= 8).
 
-- spatial encoder: three blocks ``conv3x3 -> BatchNorm -> ReLU -> MaxPool2`` of 64, 128, 256
-  channels, global average pooling, a linear projection -> ``h_spatial`` (d), eq. 17;
+- spatial encoder: three blocks ``conv3x3 -> BatchNorm -> ReLU -> MaxPool2`` of
+  ``cnn_channels`` (the paper: 64, 128, 256; the shipped student: 16, 32, 64) channels,
+  global average pooling, a linear projection -> ``h_spatial`` (d), eq. 17;
 - graph encoder: two dense masked GATv2 layers over the fully connected UAV graph (ELU
   between) -> the ego node's (index 0) embedding ``h_ego`` (d), eq. 18;
 - action encoder: a shared two-layer MLP -> ``h_act(k)`` (d), eq. 19;
@@ -33,7 +34,8 @@ class ModelConfig:
     """Sizes of the student network.
 
     d: embedding width of h_spatial, h_ego, h_act, h_global.
-    cnn_channels: output channels of the three convolution blocks (the paper: 64, 128, 256).
+    cnn_channels: output channels of the three convolution blocks (the paper: 64, 128, 256;
+        the shipped student and `train`'s default: 16, 32, 64, `TrainArgs.cnn_channels`).
     gat_heads: attention heads per GATv2 layer (d must divide by it; heads concatenated).
     attn_heads: heads of the cross-attention (d must divide by it).
     head_hidden: widths of the head's three hidden layers (four linear layers in all).

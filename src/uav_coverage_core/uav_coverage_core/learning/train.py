@@ -256,10 +256,13 @@ def train(args: TrainArgs, resume: bool = False,
     if args.init_onnx and state is None:
         from .from_onnx import initial_model
 
-        model = initial_model(args.init_onnx, ds.SampleSet(parts["train"]), args.batch_size)
-        log(f"started from the weights of {args.init_onnx}")
+        model, took_cnn = initial_model(args.init_onnx, ds.SampleSet(parts["train"]),
+                                        args.batch_size, cnn_channels=args.cnn_channels)
+        log(f"started from the weights of {args.init_onnx}"
+            + ("" if took_cnn else f" but its spatial encoder (widths {args.cnn_channels}: "
+               "fresh)"))
     else:
-        model = StudentNet(ModelConfig())
+        model = StudentNet(ModelConfig(cnn_channels=args.cnn_channels))
     model = model.to(args.device)
     cfg = LossConfig(lambda_mse=args.lambda_mse, lambda_rank=args.lambda_rank,
                      lambda_stay=args.lambda_stay)
