@@ -53,20 +53,25 @@ def test_loaded_weights_give_the_exported_network():
     assert folded == {"cnn.1", "cnn.5", "cnn.9"} and tensors["head.0.weight"].shape == (128, 207)
 
 
-def test_train_init_onnx_starts_from_the_exported_weights(tmp_path):
-    data = tmp_path / "bags"
-    collect(data, CollectConfig(teacher="expert", seed=5, sides=(12,), radii=(1, 2),
-                                uavs=(1, 3), max_steps=40, compare_greedy=False), 4,
+def _small_bags(path, seed: int, episodes: int):
+    collect(path, CollectConfig(teacher="expert", seed=seed, sides=(12,), radii=(1, 2),
+                                uavs=(1, 3), max_steps=40, compare_greedy=False), episodes,
             progress=False)
+    return path
+
+
+def _train(data, run, *extra: str) -> int:
+    return main(["train", "--data", str(data), "--out", str(run), "--epochs", "1",
+                 "--threads", "1", "--no-progress", "--no-tensorboard", *extra])
+
+
+def test_train_init_onnx_starts_from_the_exported_weights(tmp_path):
+    data = _small_bags(tmp_path / "bags", 5, 4)
     run = tmp_path / "run"
-    assert main(["train", "--data", str(data), "--out", str(run), "--epochs", "1",
-                 "--threads", "1", "--no-progress", "--no-tensorboard", "--no-export",
-                 "--init-onnx", str(MODEL)]) == 0
+    assert _train(data, run, "--no-export", "--init-onnx", str(MODEL)) == 0
     assert json.loads((run / "args.json").read_text())["init_onnx"] == str(MODEL)
-    bad = main(["train", "--data", str(data), "--out", str(tmp_path / "r2"), "--epochs", "1",
-                "--threads", "1", "--no-progress", "--no-tensorboard", "--no-export",
-                "--init-onnx", str(tmp_path / "missing.onnx")])
-    assert bad == 2
+    assert _train(data, tmp_path / "r2", "--no-export",
+                  "--init-onnx", str(tmp_path / "missing.onnx")) == 2
 
 
 def test_init_onnx_with_other_conv_widths_keeps_the_rest_of_the_network(tmp_path):
@@ -85,15 +90,9 @@ def test_init_onnx_with_other_conv_widths_keeps_the_rest_of_the_network(tmp_path
     same = load_onnx_student(MODEL, cal, cnn_channels=cfg.cnn_channels)
     assert not same.spatial_encoder_fresh
 
-    data = tmp_path / "bags"
-    collect(data, CollectConfig(teacher="expert", seed=6, sides=(12,), radii=(1, 2),
-                                uavs=(1, 3), max_steps=40, compare_greedy=False), 3,
-            progress=False)
+    data = _small_bags(tmp_path / "bags", 6, 3)
     run = tmp_path / "run"
-    assert main(["train", "--data", str(data), "--out", str(run), "--epochs", "1",
-                 "--threads", "1", "--no-progress", "--no-tensorboard",
-                 "--init-onnx", str(MODEL), "--cnn-channels", "8", "8", "16"]) == 0
+    assert _train(data, run, "--init-onnx", str(MODEL), "--cnn-channels", "8", "8", "16") == 0
     student = StudentPlanner(run / "student.onnx", watch=False)
     assert json.loads(student.metadata["model_config"])["cnn_channels"] == [8, 8, 16]
-    assert main(["train", "--data", str(data), "--out", str(tmp_path / "bad"), "--epochs", "1",
-                 "--cnn-channels", "8", "16"]) == 2
+    assert _train(data, tmp_path / "bad", "--cnn-channels", "8", "16") == 2
