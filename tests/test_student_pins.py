@@ -26,12 +26,12 @@ def test_pins_are_for_the_shipped_model_and_cover_both_suites():
     got = [(m["suite"], m["which"], m["seed"]) for m in PINS["missions"]]
     assert got == [tuple(p) for p in PINNED]
     assert {m["suite"] for m in PINS["missions"]} == {"table3", "general"}
-    # a pinned model is no more than 1.5x its teacher on any pinned mission (feature version
-    # 4 takes 16 steps where the teacher takes 11 on team-4000001000, while its means over
-    # Table III x 20 and 70 general missions are 1.027x and 1.043x: models/README.md)
+    # a pinned model is no more than 1.2x its teacher on any pinned mission (the bound
+    # for a whole family; the student of 2026-12-23 equals its teacher on all nine, the one
+    # before took 16 steps where the teacher takes 11 on team-4000001000: models/README.md)
     for m in PINS["missions"]:
         assert m["student_steps"] is not None
-        assert m["student_steps"] <= 1.5 * m["teacher_steps"], m
+        assert m["student_steps"] <= 1.2 * m["teacher_steps"], m
 
 
 @pytest.fixture(scope="module")
