@@ -176,8 +176,7 @@ class ExpertPlanner(Planner):
             followed = closer or a.cell in (tr.on_route, tr.advised, tr.last_cell)
             tr.last_cell = a.cell
             if ahead and not followed and min(
-                    max(abs(c[0] - a.cell[0]), abs(c[1] - a.cell[1])) for c in ahead
-            ) > self.off_route_factor * a.radius:
+                    _cheb(c, a.cell) for c in ahead) > self.off_route_factor * a.radius:
                 self.last_replan_reason = f"UAV {a.id} is off its route"
                 return False
         return True
