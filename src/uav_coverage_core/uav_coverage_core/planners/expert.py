@@ -33,16 +33,12 @@ from typing import Optional
 
 import numpy as np
 
-from ..world.grid import Cell, footprint_slices
+from ..world.grid import Cell, chebyshev, footprint_slices
 from ..world.snapshot import Snapshot
 from .base import ActionValues, Planner, blocked_cells
 from .expert_lanes import make_plan
 from .expert_partition import Rect
 from .greedy import box_counts, nearest_distance, summed_area
-
-
-def _cheb(a: Cell, b: Cell) -> int:
-    return max(abs(a[0] - b[0]), abs(a[1] - b[1]))
 
 
 def step_rate(r: int) -> int:
@@ -156,7 +152,7 @@ class ExpertPlanner(Planner):
             # waypoint several moves away passes cells that are not waypoints)
             wp = tr.target
             closer = (wp is not None and tr.last_cell is not None
-                      and _cheb(a.cell, wp) < _cheb(tr.last_cell, wp))
+                      and chebyshev(a.cell, wp) < chebyshev(tr.last_cell, wp))
             window = tr.route[tr.ptr:tr.ptr + 3]
             if a.cell in window:
                 tr.ptr += window.index(a.cell) + 1
@@ -176,7 +172,7 @@ class ExpertPlanner(Planner):
             followed = closer or a.cell in (tr.on_route, tr.advised, tr.last_cell)
             tr.last_cell = a.cell
             if ahead and not followed and min(
-                    _cheb(c, a.cell) for c in ahead) > self.off_route_factor * a.radius:
+                    chebyshev(c, a.cell) for c in ahead) > self.off_route_factor * a.radius:
                 self.last_replan_reason = f"UAV {a.id} is off its route"
                 return False
         return True
