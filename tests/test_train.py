@@ -209,6 +209,35 @@ def test_export_command_writes_the_best_model(cli_run, tmp_path, capsys):
     assert "run folder" in capsys.readouterr().err
 
 
+def test_a_paper_features_student_never_reads_the_plan(data_dir, tmp_path, capsys):
+    """``train --features paper``: the network zeroes plan_steps and compactness itself (in
+    the exported graph too), and the policy keeps no lane plan for it."""
+    run = tmp_path / "paper"
+    assert main(["train", "--data", str(data_dir), "--out", str(run), "--epochs", "1",
+                 "--threads", "1", "--seed", "0", "--features", "paper", "--no-progress",
+                 "--no-tensorboard"]) == 0
+    planner = StudentPlanner(run / "student.onnx", watch=False)
+    cfg = json.loads(planner.metadata["model_config"])
+    assert cfg["dropped_actions"] == ["plan_steps", "compactness"] and not planner.uses_plan
+    _, snap = _snapshot(seed=2)
+    inputs, _ = StudentPlanner.encode_inputs(snap, 1, {0: snap.agent(0).cell})
+    base = planner.q_values(inputs)
+    changed = dict(inputs, actions=inputs["actions"].copy())
+    changed["actions"][..., 8], changed["actions"][..., 14] = 0.9, -0.4
+    assert np.array_equal(planner.q_values(changed), base)          # never seen
+    changed["actions"][..., 9] = 1.0 - changed["actions"][..., 9]
+    assert not np.array_equal(planner.q_values(changed), base)      # the gain is
+    world, snap = _snapshot(seed=4)
+    for _ in range(3):
+        decisions = decide_team(planner, snap)
+        world.apply({uid: d.cell for uid, d in decisions.items()})
+        snap = world.snapshot()
+    assert planner.plan.plans_made == 0
+    assert main(["train", "--data", str(data_dir), "--out", str(tmp_path / "x"),
+                 "--features", "nope"]) == 2
+    assert "features must be one of full, paper" in capsys.readouterr().err
+
+
 # ----------------------------------------------------------------------- resuming
 def test_resume_continues_exactly_and_a_finished_run_does_nothing(data_dir, tmp_path):
     straight = train(targs(data_dir, tmp_path / "a", epochs=2), log=lambda s: None)

@@ -85,7 +85,7 @@ Global ``(6,)`` float32 (eq. 16):
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Mapping, Optional
 
 import numpy as np
@@ -94,6 +94,8 @@ from ..world.grid import Cell, footprint_slices
 from ..world.snapshot import Snapshot
 from .boxes import (NEAREST_FIRST, _box_sums, _cheb_to_nearest, _nearest_distance,  # noqa: F401
                     _perimeter_and_counts, _tables, _window, _window_box_sums, perimeter_delta)
+from .window import (box_counts, crop, geometry, marks, near_obstacle, perimeter_and_counts,
+                     rows_of)
 from .onnx_io import ACTION_FEATURES, AGENT_FEATURES, GLOBAL_FEATURES, MIN_GRID, SPATIAL_CHANNELS
 
 # Bump whenever any feature's definition, order or normalisation changes: the runtime refuses
@@ -109,6 +111,10 @@ AGENT_NAMES = ("x", "y", "ego", "radius", "move_dx", "move_dy", "rel_dx", "rel_d
 ACTION_NAMES = ("x", "y", "dx", "dy", "stay", "claimed", "occupied", "near_uav", "plan_steps",
                 "gain", "gain_unclaimed", "overlap", "obstacle", "uncovered_dist", "compactness")
 GLOBAL_NAMES = ("width", "height", "n_uavs", "coverage", "ego_radius", "obstacle_dens")
+# the action features a student of each set never sees (``train --features``): "paper" drops
+# the two this project added to the paper's inputs, the lane plan's cost and compactness, so
+# a student of it needs no lane plan (what an LLM teacher, which has none, can teach)
+FEATURE_SETS = {"full": (), "paper": ("plan_steps", "compactness")}
 assert len(SPATIAL_NAMES) == SPATIAL_CHANNELS and len(AGENT_NAMES) == AGENT_FEATURES
 assert len(ACTION_NAMES) == ACTION_FEATURES and len(GLOBAL_NAMES) == GLOBAL_FEATURES
 
@@ -170,8 +176,10 @@ def spatial_maps(snap: Snapshot, uav_id: int) -> np.ndarray:
     w, h = snap.width, snap.height
     g = grid_size(w, h)
     ego = snap.agent(uav_id)
-    covered = snap.covered.astype(bool)
-    spatial = np.broadcast_to(SPATIAL_PAD[:, None, None], (SPATIAL_CHANNELS, g, g)).copy()
+    covered = np.asarray(snap.covered, dtype=bool)
+    spatial = np.zeros((SPATIAL_CHANNELS, g, g), dtype=np.float32)
+    if g > w or g > h:
+        spatial[SPATIAL_PAD > 0] = 1.0             # the padding's value (obstacles)
     maps = np.zeros((SPATIAL_CHANNELS, h, w), dtype=bool)
     maps[0][footprint_slices(ego.cell, int(ego.radius), w, h)] = True
     maps[1] = snap.ego_coverage(uav_id)
@@ -179,10 +187,26 @@ def spatial_maps(snap: Snapshot, uav_id: int) -> np.ndarray:
         if a.id != uav_id:
             maps[2][footprint_slices(a.cell, a.radius, w, h)] = True
     maps[3] = covered
-    maps[4] = frontier_mask(covered, ~snap.obstacles)
+    maps[4] = frontier_mask(covered, snap.free)
     maps[5] = snap.obstacles
     spatial[:, :h, :w] = maps
     return spatial
+
+
+def nearest_distance(todo: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """Chebyshev distance [cells] from each of ``cells`` (K, 2) to the nearest True cell of
+    ``todo`` (H, W), which holds one. Separable: per row y, the distance along x from the
+    candidate's column to the row's nearest True cell (running max / min of their columns),
+    then the smallest ``max(|y - cy|, that)`` over the rows: a dozen array operations
+    whatever the grid holds (``boxes._nearest_distance`` gives the same)."""
+    h, w = todo.shape
+    big = 4 * max(w, h)                  # farther than any cell: a row with no True cell
+    col = np.arange(w)
+    left = np.maximum.accumulate(np.where(todo, col, -big), axis=1)
+    right = np.minimum.accumulate(np.where(todo, col, 2 * big)[:, ::-1], axis=1)[:, ::-1]
+    cx, cy = cells[:, 0], cells[:, 1]
+    along = np.minimum(cx - left[:, cx], right[:, cx] - cx)             # (H, K)
+    return np.maximum(np.abs(np.arange(h)[:, None] - cy), along).min(axis=0)
 
 
 def encode(snap: Snapshot, uav_id: int, claimed: Mapping[int, Cell],
@@ -204,8 +228,9 @@ class Ahead:
     snap: Snapshot
     uav_id: int
     features: Features       # actions 5, 6, 7, 10, 14 still 0
-    todo: np.ndarray         # (H, W) free & uncovered
+    todo: np.ndarray         # (L * L + 1,) free & uncovered, the ego's window (``window.crop``)
     c: np.ndarray            # (K, 2) int64 candidate cells
+    rows: np.ndarray         # (K,) the candidates' rows of ``window.geometry(r)``
 
 
 def encode_ahead(snap: Snapshot, uav_id: int, plan_steps: Optional[np.ndarray] = None, *,
@@ -222,8 +247,8 @@ def encode_ahead(snap: Snapshot, uav_id: int, plan_steps: Optional[np.ndarray] =
     r1 = max(r, 1)
     area = float((2 * r + 1) ** 2)
     others = [a for a in snap.agents if a.id != uav_id]
-    free = ~snap.obstacles
-    covered = snap.covered.astype(bool)
+    free = snap.free
+    covered = np.asarray(snap.covered, dtype=bool)
 
     # ------------------------------------------------------------------- agents
     sx, sy = 1.0 / max(w - 1, 1), 1.0 / max(h - 1, 1)
@@ -243,11 +268,10 @@ def encode_ahead(snap: Snapshot, uav_id: int, plan_steps: Optional[np.ndarray] =
     c = np.asarray(cells, dtype=np.int64)
     k = len(cells)
     act = np.zeros((k, ACTION_FEATURES), dtype=np.float32)
-    act[:, 0] = c[:, 0] * sx
-    act[:, 1] = c[:, 1] * sy
-    act[:, 2] = (c[:, 0] - ego.cell[0]) / r1
-    act[:, 3] = (c[:, 1] - ego.cell[1]) / r1
-    act[:, 4] = (c[:, 0] == ego.cell[0]) & (c[:, 1] == ego.cell[1])
+    rel = c - np.asarray(ego.cell)
+    act[:, 0:2] = c * np.array([sx, sy])
+    act[:, 2:4] = rel / r1
+    act[:, 4] = ~rel.any(axis=1)
     if plan_steps is not None:
         plan_steps = np.asarray(plan_steps, dtype=np.float64)
         if plan_steps.shape != (k,):
@@ -258,52 +282,62 @@ def encode_ahead(snap: Snapshot, uav_id: int, plan_steps: Optional[np.ndarray] =
         # steps beyond it: the network sees how the moves compare wherever the UAV is
         cheapest = float(plan_steps.min())
         shift = max(cheapest - PLAN_SHIFT_TO, 0.0)
-        act[:, 8] = np.clip((plan_steps - shift) / PLAN_NORM, 0.0, 1.0)
+        act[:, 8] = np.minimum(np.maximum((plan_steps - shift) / PLAN_NORM, 0.0), 1.0)
+    # every footprint count from the ego's window (features/window.py)
     todo = free & ~covered
-    n_todo, n_free, n_cov = _window_box_sums([todo, free, free & covered], c, r)
+    geo, rows = geometry(r), rows_of(c, ego.cell, r)
+    flat = crop([todo, free, covered, snap.obstacles], ego.cell, r)
+    flat[2] &= flat[1]                         # covered and free
+    n_todo, n_free, n_cov = box_counts(flat[:3], geo, rows)
     act[:, 9] = n_todo / area
     act[:, 11] = np.where(n_free > 0, n_cov / np.maximum(n_free, 1), 0.0)
-    x0, x1, y0, y1 = _window(c, 1, w, h)
-    if snap.obstacles[y0:y1, x0:x1].any():     # else no candidate is next to an obstacle
-        act[:, 12] = _window_box_sums([snap.obstacles], c, 1)[0] > 0
-    if todo.any():
-        act[:, 13] = _nearest_distance(_tables(todo[None]), c, max(w, h)) / g
+    act[:, 12] = near_obstacle(flat[3], geo, rows)
+    if flat[0].any() or todo.any():
+        act[:, 13] = nearest_distance(todo, c) / g
 
     # ------------------------------------------------------------------- global
     coverage = float(snap.coverage)
     glob = np.asarray([w / GRID_NORM, h / GRID_NORM, len(snap.agents) / UAV_NORM, coverage,
-                       r / RADIUS_NORM, float(snap.obstacles.sum()) / (w * h)], dtype=np.float32)
+                       r / RADIUS_NORM, np.count_nonzero(snap.obstacles) / (w * h)],
+                      dtype=np.float32)
 
-    stay = next((i for i, cell in enumerate(cells) if cell == ego.cell), -1)
+    at = np.flatnonzero(act[:, 4])
     f = Features(spatial=spatial, agents=agents, agent_mask=np.ones(len(agents), dtype=bool),
                  actions=act, action_mask=np.ones(k, dtype=bool), global_ctx=glob,
-                 cells=tuple(zip(c[:, 0].tolist(), c[:, 1].tolist())), stay_index=stay,
+                 cells=tuple(cells), stay_index=int(at[0]) if len(at) else -1,
                  coverage=coverage)
-    return Ahead(snap, uav_id, f, todo, c)
+    return Ahead(snap, uav_id, f, flat[0], c, rows)
 
 
 def finish(ahead: Ahead, claimed: Mapping[int, Cell]) -> Features:
     """``ahead``'s features with the claims' (actions 5, 6, 7, 10 and 14, see the tables)."""
-    snap, uav_id, c, cells = ahead.snap, ahead.uav_id, ahead.c, ahead.features.cells
-    w, h = snap.width, snap.height
+    snap, uav_id = ahead.snap, ahead.uav_id
     r = int(snap.agent(uav_id).radius)
     claimed = {int(j): (int(x), int(y)) for j, (x, y) in claimed.items() if int(j) != uav_id}
     others = [a for a in snap.agents if a.id != uav_id]
     act = ahead.features.actions.copy()
-    claimed_set = set(claimed.values())
-    undecided = {a.cell for a in others if a.id not in claimed}
-    act[:, 5] = [cell in claimed_set for cell in cells]
-    act[:, 6] = [cell in undecided for cell in cells]
-    nxt = [claimed.get(a.id, a.cell) for a in others]
-    if nxt:
-        d_uav = _cheb_to_nearest(c, np.asarray(nxt, dtype=np.int64))
-        act[:, 7] = d_uav <= 1
-    claimed_fp = np.zeros_like(ahead.todo)
-    for j, cell in claimed.items():
+    # each from marks in the ego's window (every cell within 1 of a candidate lies in it)
+    geo, rows, ego_cell = geometry(r), ahead.rows, snap.agent(uav_id).cell
+    own = geo.centre[rows]
+    act[:, 5] = marks(claimed.values(), ego_cell, r)[own]
+    act[:, 6] = marks([a.cell for a in others if a.id not in claimed], ego_cell, r)[own]
+    nxt = marks([claimed.get(a.id, a.cell) for a in others], ego_cell, r)
+    act[:, 7] = nxt[geo.neighbours[rows]].any(axis=1)
+    # the cells still to cover that no earlier claim's footprint takes, in the ego's window
+    size, half = 4 * r + 3, 2 * r + 1
+    ex, ey = ego_cell
+    new = ahead.todo.copy()
+    taken = new[:-1].reshape(size, size)
+    for j, (x, y) in claimed.items():
         if j in snap.by_id:
-            claimed_fp[footprint_slices(cell, snap.by_id[j].radius, w, h)] = True
-    new = ahead.todo & ~claimed_fp
-    delta, n_unclaimed = _perimeter_and_counts(new, c, r)
+            rj = snap.by_id[j].radius
+            x0, x1 = max(x - rj - ex + half, 0), min(x + rj - ex + half + 1, size)
+            y0, y1 = max(y - rj - ey + half, 0), min(y + rj - ey + half + 1, size)
+            if x0 < x1 and y0 < y1:
+                taken[y0:y1, x0:x1] = False
+    delta, n_unclaimed = perimeter_and_counts(new, geo, rows)
     act[:, 10] = n_unclaimed / float((2 * r + 1) ** 2)
     act[:, 14] = delta / (4.0 * (2 * r + 1))
-    return replace(ahead.features, actions=act)
+    f = ahead.features
+    return Features(f.spatial, f.agents, f.agent_mask, act, f.action_mask, f.global_ctx,
+                    f.cells, f.stay_index, f.coverage)

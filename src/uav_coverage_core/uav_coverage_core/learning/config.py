@@ -14,6 +14,7 @@ import typing
 from dataclasses import MISSING, asdict, dataclass, fields
 from typing import Optional
 
+from ..features.encoder import FEATURE_SETS
 from ..scenario.generator import TABLE2_SIDES, TABLE2_UAVS
 
 RUN_FILES = {"args": "args.json", "log": "log.csv", "metrics": "metrics.json",
@@ -103,6 +104,11 @@ class TrainArgs:
     --init-onnx of other widths the spatial encoder starts fresh and every other weight is
     taken from the file"""
 
+    features: str = "full"
+    """the action features the network sees: full (every one) or paper (no plan_steps and no
+    compactness, the two this project added: a student that needs no lane plan, what an LLM
+    teacher can teach; features/encoder.py FEATURE_SETS)"""
+
     def __post_init__(self):
         self.dagger_sides = tuple(int(s) for s in self.dagger_sides)
         self.exclude_uavs = tuple(sorted({int(n) for n in self.exclude_uavs}))
@@ -136,6 +142,9 @@ class TrainArgs:
         if len(self.cnn_channels) != 3 or min(self.cnn_channels) < 1:
             raise ValueError(f"cnn_channels must be three widths >= 1 (e.g. 64 128 256), got "
                              f"{self.cnn_channels}")
+        if self.features not in FEATURE_SETS:
+            raise ValueError(f"features must be one of {', '.join(FEATURE_SETS)}, got "
+                             f"{self.features!r}")
         if self.exclude_uavs and self.exclude_uavs[0] < 1:
             raise ValueError(f"exclude_uavs must be team sizes >= 1, got {self.exclude_uavs}")
         lo, hi = TABLE2_UAVS

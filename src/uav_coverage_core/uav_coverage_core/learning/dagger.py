@@ -52,12 +52,14 @@ class TorchStudentPlanner(Planner):
         self.model = model.eval()
         self.device = device
         self.plan = PlanTracker()
+        self.uses_plan = "plan_steps" not in model.config.dropped_actions
 
     def reset(self, seed: int = 0) -> None:
         self.plan.reset()
 
     def score(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> ActionValues:
-        inputs, cells = StudentPlanner.encode_inputs(snap, uav_id, claimed, self.plan)
+        inputs, cells = StudentPlanner.encode_inputs(snap, uav_id, claimed,
+                                                     self.plan if self.uses_plan else None)
         with torch.no_grad():
             q = self.model(**{k: torch.from_numpy(v).to(self.device)
                               for k, v in inputs.items()})[0, :len(cells)].cpu().numpy()

@@ -53,8 +53,10 @@ class DenseGATv2(nn.Module):
         x_r = self.lin_r(x).view(b, n, hh, c)           # targets i
         pair = x_r.unsqueeze(2) + x_l.unsqueeze(1)      # (B, i, j, H, C)
         logits = (F.leaky_relu(pair, self.negative_slope) * self.att).sum(-1)  # (B, i, j, H)
-        eye = torch.eye(n, dtype=torch.bool, device=x.device).unsqueeze(0)
-        allowed = (mask.unsqueeze(1) | eye).unsqueeze(-1)                   # (B, 1|i, j, 1)
+        # a valid target i sees the valid sources j, itself among them (the self loop); a
+        # padded target sees every source (its output is zeroed below), so no identity matrix
+        # is needed: fewer nodes in the exported graph
+        allowed = (mask.unsqueeze(1) | ~mask.unsqueeze(2)).unsqueeze(-1)   # (B, i, j, 1)
         logits = logits.masked_fill(~allowed, _NEG)
         alpha = torch.softmax(logits, dim=2)
         out = torch.einsum("bijh,bjhc->bihc", alpha, x_l)

@@ -24,6 +24,7 @@ import torch
 from torch import nn
 
 from ..features.batch import Batch
+from ..features.encoder import ACTION_NAMES
 from ..features.onnx_io import (ACTION_FEATURES, AGENT_FEATURES, GLOBAL_FEATURES, INPUT_NAMES,
                                 MASKED_Q, SPATIAL_CHANNELS)
 from .gatv2 import DenseGATv2
@@ -40,6 +41,9 @@ class ModelConfig:
     attn_heads: heads of the cross-attention (d must divide by it).
     head_hidden: widths of the head's three hidden layers (four linear layers in all).
     dropout: dropout in the head while training.
+    dropped_actions: action features (``encoder.ACTION_NAMES``) the network never sees: they
+        are zeroed at its input, inside the exported graph too (``train --features paper``:
+        ``encoder.FEATURE_SETS``); a runtime need not compute them.
     """
 
     d: int = 64
@@ -48,8 +52,13 @@ class ModelConfig:
     attn_heads: int = 4
     head_hidden: tuple[int, int, int] = (128, 64, 32)
     dropout: float = 0.1
+    dropped_actions: tuple[str, ...] = ()
 
     def __post_init__(self):
+        unknown = sorted(set(self.dropped_actions) - set(ACTION_NAMES))
+        if unknown:
+            raise ValueError(f"dropped_actions {unknown} are not action features; choose from "
+                             f"{', '.join(ACTION_NAMES)}")
         if self.d % self.gat_heads or self.d % self.attn_heads:
             raise ValueError(f"d={self.d} must divide by gat_heads={self.gat_heads} and "
                              f"attn_heads={self.attn_heads}")
@@ -62,7 +71,7 @@ class ModelConfig:
     @classmethod
     def from_dict(cls, d: dict) -> "ModelConfig":
         d = dict(d)
-        for k in ("cnn_channels", "head_hidden"):
+        for k in ("cnn_channels", "head_hidden", "dropped_actions"):
             if k in d:
                 d[k] = tuple(d[k])
         return cls(**d)
@@ -100,10 +109,16 @@ class StudentNet(nn.Module):
         self.global_mlp = _mlp([GLOBAL_FEATURES, d, d])
         self.cross = nn.MultiheadAttention(d, config.attn_heads, batch_first=True)
         self.head = _mlp([3 * d + ACTION_FEATURES, *config.head_hidden, 1], config.dropout)
+        # (15,) 1 for a feature the network sees, 0 for a dropped one; None: it sees them all
+        keep = torch.tensor([0.0 if n in config.dropped_actions else 1.0 for n in ACTION_NAMES])
+        self.register_buffer("action_keep", keep if config.dropped_actions else None,
+                             persistent=False)
 
     def forward(self, spatial: torch.Tensor, agents: torch.Tensor, agent_mask: torch.Tensor,
                 actions: torch.Tensor, action_mask: torch.Tensor,
                 global_ctx: torch.Tensor) -> torch.Tensor:
+        if self.action_keep is not None:
+            actions = actions * self.action_keep
         h_spatial = self.spatial_proj(self.cnn(spatial).mean(dim=(2, 3)))      # (B, d)
         h = torch.nn.functional.elu(self.gat1(agents, agent_mask))
         h_ego = self.gat2(h, agent_mask)[:, 0]                                 # (B, d)
@@ -115,7 +130,7 @@ class StudentNet(nn.Module):
         z = torch.cat([h_att, h_spatial.unsqueeze(1).expand(-1, k, -1),
                        h_ego.unsqueeze(1).expand(-1, k, -1), actions], dim=-1)
         q = self.head(z).squeeze(-1)                                          # (B, K)
-        return torch.where(action_mask, q, torch.full_like(q, MASKED_Q))
+        return q.masked_fill(~action_mask, MASKED_Q)
 
 
 def count_parameters(model: nn.Module) -> int:

@@ -45,6 +45,7 @@ from . import dataset as ds
 from .config import RUN_FILES, TrainArgs, changed_on_resume
 from .leave_out import drop_excluded
 from .losses import LossConfig, student_loss
+from ..features.encoder import FEATURE_SETS
 from .model import ModelConfig, StudentNet, batch_tensors
 from .run_log import CSV_FIELDS, LOSS_TAGS, VAL_TAGS, RunLog, plot_curves  # noqa: F401
 
@@ -257,12 +258,14 @@ def train(args: TrainArgs, resume: bool = False,
         from .from_onnx import initial_model
 
         model, took_cnn = initial_model(args.init_onnx, ds.SampleSet(parts["train"]),
-                                        args.batch_size, cnn_channels=args.cnn_channels)
+                                        args.batch_size, cnn_channels=args.cnn_channels,
+                                        dropped_actions=FEATURE_SETS[args.features])
         log(f"started from the weights of {args.init_onnx}"
             + ("" if took_cnn else f" but its spatial encoder (widths {args.cnn_channels}: "
                "fresh)"))
     else:
-        model = StudentNet(ModelConfig(cnn_channels=args.cnn_channels))
+        model = StudentNet(ModelConfig(cnn_channels=args.cnn_channels,
+                                       dropped_actions=FEATURE_SETS[args.features]))
     model = model.to(args.device)
     cfg = LossConfig(lambda_mse=args.lambda_mse, lambda_rank=args.lambda_rank,
                      lambda_stay=args.lambda_stay)

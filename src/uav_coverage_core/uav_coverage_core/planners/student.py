@@ -19,6 +19,7 @@ adds the claims and runs the head.
 from __future__ import annotations
 
 import ctypes
+import json
 import os
 from pathlib import Path
 from typing import Mapping, Optional
@@ -28,6 +29,7 @@ import onnxruntime as ort
 
 from ..features.encoder import FEATURE_VERSION, encode, encode_ahead, finish
 from ..features.onnx_io import (DYNAMIC_AXIS_MIN, INPUT_NAMES, META_FEATURE_VERSION,
+                                META_MODEL_CONFIG,
                                 ONNX_INPUTS, ONNX_OUTPUTS, OUTPUT_NAMES, Q_SCALE, IOSpec)
 from ..features.onnx_split import split_spatial
 from ..world.grid import Cell
@@ -113,6 +115,17 @@ def _release_freed_memory() -> None:
         pass
 
 
+def plan_used(metadata: Mapping[str, str]) -> bool:
+    """Whether a model of this metadata reads ``plan_steps`` (False for one trained with
+    ``train --features paper``: the node then keeps no lane plan; the network zeroes the
+    feature itself, so it would not matter, but the plan costs time)."""
+    try:
+        cfg = json.loads(metadata.get(META_MODEL_CONFIG, "{}"))
+    except ValueError:
+        return True
+    return "plan_steps" not in (cfg.get("dropped_actions") or ())
+
+
 def _file_key(path: Path) -> tuple[int, int, int]:
     st = path.stat()
     return (st.st_mtime_ns, st.st_size, st.st_ino)
@@ -127,6 +140,7 @@ class StudentPlanner(Planner):
     """
 
     name = "student"
+    uses_plan = True      # the model reads plan_steps (``plan_used``; set at each load)
 
     def __init__(self, model_path: Optional[str | os.PathLike] = None,
                  intra_op_threads: int = 1, watch: bool = True):
@@ -138,6 +152,7 @@ class StudentPlanner(Planner):
         self.reloads = 0
         self.last_reload_error: Optional[str] = None
         self._session, self.metadata, self._key, self._parts = self._load()
+        self.uses_plan = plan_used(self.metadata)
         _release_freed_memory()
         self._ahead: Optional[tuple] = None   # (snap, uav, model key, Ahead, pooled): prepare
         self.plan = PlanTracker()
@@ -203,7 +218,7 @@ class StudentPlanner(Planner):
         return (session if parts is None else parts[0]), meta, key, parts
 
     def _split(self, data: bytes, session: ort.InferenceSession) -> Optional[tuple]:
-        """``(spatial session, head session, pooled name)``: the network cut at its pooled
+        """``(spatial session, head session, pooled name, head input names)``: the network cut at its pooled
         spatial features (``features.onnx_split``), when both parts give the whole network's
         ``q`` bit for bit on probe batches (zeros, and seeded random ones at two sizes);
         None (the whole network is run) otherwise."""
@@ -213,7 +228,8 @@ class StudentPlanner(Planner):
                 return None
             parts = tuple(ort.InferenceSession(b, self._options(),
                                                providers=["CPUExecutionProvider"])
-                          for b in (cut.spatial, cut.head)) + (cut.pooled,)
+                          for b in (cut.spatial, cut.head))
+            parts += (cut.pooled, tuple(i.name for i in parts[1].get_inputs()))
             rng = np.random.default_rng(0)
             for n, k, g, fill in ((2, 3, 8, False), (3, 5, 11, True), (5, 9, 16, True)):
                 feeds = probe_inputs(n, k, g)
@@ -232,11 +248,10 @@ class StudentPlanner(Planner):
     def _split_q(parts: tuple, feeds: Mapping[str, np.ndarray],
                  pooled: Optional[np.ndarray]) -> np.ndarray:
         """``q`` from the two parts; ``pooled``: the spatial part's output if already run."""
-        spatial_part, head, name = parts
+        spatial_part, head, name, head_inputs = parts
         if pooled is None:
             pooled = spatial_part.run(None, {"spatial": feeds["spatial"]})[0]
-        inputs = {i.name: (pooled if i.name == name else feeds[i.name])
-                  for i in head.get_inputs()}
+        inputs = {n: (pooled if n == name else feeds[n]) for n in head_inputs}
         return head.run([OUTPUT_NAMES[0]], inputs)[0]
 
     def check_reload(self) -> bool:
@@ -251,6 +266,7 @@ class StudentPlanner(Planner):
             return False
         try:
             self._session, self.metadata, self._key, self._parts = self._load()
+            self.uses_plan = plan_used(self.metadata)
             _release_freed_memory()
         except StudentModelError as e:
             self._key = key            # retry only when the file changes again
@@ -285,7 +301,7 @@ class StudentPlanner(Planner):
         split (``features.onnx_split``), the encoding but the claims' features
         (``encoder.encode_ahead``) and the pooled spatial features (most of the network's
         time), kept for ``score`` on this very snapshot and UAV."""
-        steps = self.plan.costs(snap, uav_id)
+        steps = self.plan.costs(snap, uav_id) if self.uses_plan else None
         if self._parts is not None:
             ahead = encode_ahead(snap, uav_id, steps)
             pooled = self._parts[0].run(None, {"spatial": ahead.features.spatial[None]})[0]
@@ -299,7 +315,8 @@ class StudentPlanner(Planner):
                 and ahead[2] == self._key and self._parts is not None):
             ahead = None
         if ahead is None:
-            inputs, cells = self.encode_inputs(snap, uav_id, claimed, self.plan)
+            inputs, cells = self.encode_inputs(snap, uav_id, claimed,
+                                               self.plan if self.uses_plan else None)
         else:
             f = finish(ahead[3], claimed)
             inputs, cells = {name: getattr(f, name)[None] for name in INPUT_NAMES}, f.cells
@@ -308,7 +325,8 @@ class StudentPlanner(Planner):
         else:
             q = self._split_q(self._parts, inputs, ahead[4])
         q = q[0, :len(cells)].astype(np.float64)
-        # NaN -> 0, then clipped to [0, 1] (+-inf -> 1 / 0), scaled to [0, 100]
-        scores = np.where(np.isnan(q), 0.0, np.clip(q, 0.0, 1.0)) * Q_SCALE
+        # NaN -> 0 (fmax / fmin skip a NaN), then clipped to [0, 1] (+-inf -> 1 / 0), scaled
+        # to [0, 100]
+        scores = np.fmin(np.fmax(q, 0.0), 1.0) * Q_SCALE
         return ActionValues(uav_id, tuple(cells), tuple(scores.tolist()),
                             ("",) * len(cells), self.name)

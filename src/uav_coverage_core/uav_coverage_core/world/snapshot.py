@@ -72,8 +72,8 @@ class Snapshot:
 
     @property
     def coverage(self) -> float:
-        free = int(self.free.sum())
-        return float((self.covered & self.free).sum()) / free if free else 1.0
+        free = np.count_nonzero(self.free)
+        return np.count_nonzero(self.covered & self.free) / free if free else 1.0
 
     def actions(self, uav_id: int) -> list[Cell]:
         """The candidate cells of a UAV: within its radius, inside the grid, obstacle-free."""
