@@ -228,6 +228,35 @@ def test_ego_coverage_of_a_long_path_is_the_union_of_its_footprints():
         assert np.array_equal(dilate(cells, r, w, h), want)
 
 
+def test_ego_coverage_kept_from_the_last_step_equals_the_whole_paths():
+    """``Snapshot.ego_coverage`` extends its last answer when the path extends it: along two
+    interleaved missions (the same UAV ids, one grid) and after a path that does not extend
+    it, every answer is the union of the footprints of the whole path."""
+    from uav_coverage_core.world.grid import footprint_slices
+
+    def fresh(snap, uid):
+        a, out = snap.agent(uid), np.zeros((snap.height, snap.width), dtype=bool)
+        for c in a.path:
+            out[footprint_slices(c, a.radius, snap.width, snap.height)] = True
+        return out
+
+    rng = np.random.default_rng(2)
+    uavs = (UavSpec(0, 2, (3, 3)), UavSpec(1, 1, (10, 10)))
+    worlds = [World(Scenario(f"m{i}", i, 14, 14, uavs, max_steps=60)) for i in range(2)]
+    checked = 0
+    for step in range(30):
+        for world in worlds:
+            snap = world.snapshot()
+            for uid in snap.order:
+                assert np.array_equal(snap.ego_coverage(uid), fresh(snap, uid))
+                checked += 1
+            world.apply({uid: snap.actions(uid)[int(rng.integers(len(snap.actions(uid))))]
+                         for uid in snap.order})
+    assert checked == 30 * 2 * 2
+    first = worlds[0].snapshot()               # an earlier mission's path again: no prefix
+    assert np.array_equal(first.ego_coverage(0), fresh(first, 0))
+
+
 def test_obstacle_feature_is_an_obstacle_on_the_cell_or_next_to_it():
     """Action feature 12 (read only when an obstacle is near the candidates' window) is 1
     exactly where an obstacle is within Chebyshev 1 of the candidate, with and without

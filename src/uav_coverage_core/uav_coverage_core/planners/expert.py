@@ -146,6 +146,7 @@ class ExpertPlanner(Planner):
         """Move every track's pointer past the waypoints reached or already swept. False when
         a UAV is far off its route (the plan must be made again)."""
         h, w = uncovered.shape
+        sat = None        # summed-area table of ``uncovered``, made at the first swept check
         for a in snap.agents:
             tr = st.tracks[a.id]
             # a UAV that got closer to its next waypoint follows the plan (a transit to a
@@ -163,10 +164,16 @@ class ExpertPlanner(Planner):
                 if tr.stuck >= 2:  # blocked twice in a row: give that waypoint up
                     tr.ptr += 1
                     tr.stuck = 0
-            while tr.ptr < len(tr.route):
+            while tr.ptr < len(tr.route):        # skip the waypoints swept or blocked
                 x, y = tr.route[tr.ptr]
-                if not snap.obstacles[y, x] and uncovered[footprint_slices((x, y), tr.radius, w, h)].any():
-                    break
+                if not snap.obstacles[y, x]:
+                    if sat is None:
+                        sat = summed_area(uncovered)
+                    rr = tr.radius
+                    x0, x1 = max(x - rr, 0), min(x + rr + 1, w)
+                    y0, y1 = max(y - rr, 0), min(y + rr + 1, h)
+                    if sat[y1, x1] - sat[y0, x1] - sat[y1, x0] + sat[y0, x0] > 0:
+                        break
                 tr.ptr += 1
             ahead = tr.route[tr.ptr:tr.ptr + 8]
             followed = closer or a.cell in (tr.on_route, tr.advised, tr.last_cell)

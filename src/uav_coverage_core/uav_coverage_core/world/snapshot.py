@@ -81,15 +81,34 @@ class Snapshot:
         return candidate_cells(a.cell, a.radius, self.obstacles)
 
     def ego_coverage(self, uav_id: int) -> np.ndarray:
-        """Cells within the UAV's footprint at any step so far (the paper's eq. 8)."""
+        """Cells within the UAV's footprint at any step so far (the paper's eq. 8). The last
+        answer per (UAV, radius, grid) is kept: a path that extends it (the next step of the
+        same mission, in a policy node or a simulator) only adds its new cells' footprints."""
         a = self.by_id[uav_id]
-        cells = set(a.path)
-        if len(cells) > PATH_LOOP_MAX:
-            return dilate(cells, a.radius, self.width, self.height)
-        mask = np.zeros((self.height, self.width), dtype=bool)
-        for c in cells:
-            mask[footprint_slices(c, a.radius, self.width, self.height)] = True
+        key = (uav_id, a.radius, self.width, self.height)
+        last = _EGO_MEMO.get(key)
+        if last is not None and len(last[0]) <= len(a.path) and a.path[:len(last[0])] == last[0]:
+            mask = last[1].copy()
+            cells = set(a.path[len(last[0]):])
+        else:
+            mask, cells = None, set(a.path)
+        if mask is None and len(cells) > PATH_LOOP_MAX:
+            mask = dilate(cells, a.radius, self.width, self.height)
+        else:
+            if mask is None:
+                mask = np.zeros((self.height, self.width), dtype=bool)
+            for c in cells:
+                mask[footprint_slices(c, a.radius, self.width, self.height)] = True
+        if len(_EGO_MEMO) >= EGO_MEMO_MAX:
+            _EGO_MEMO.clear()
+        _EGO_MEMO[key] = (a.path, mask.copy())
         return mask
+
+
+# (UAV id, radius, width, height) -> (path, its ego coverage): Snapshot.ego_coverage's last
+# answers (a mask depends only on the path's cells, the radius and the grid)
+_EGO_MEMO: dict = {}
+EGO_MEMO_MAX = 256
 
 
 PATH_LOOP_MAX = 20  # distinct path cells beyond which ``dilate`` is quicker than a slice each
