@@ -1,17 +1,16 @@
 """The decision's fast paths (issue 14) compute what their definitions say, exactly.
 
-The encoder reads box counts on the window of the candidates' boxes, searches the nearest
-uncovered cell over blocks of radii, dilates the frontier separably, and the student feeds
-ONNX Runtime its encoded arrays without ``collate``: each is checked here against a
-brute-force count (or ``collate``) on random inputs, for equality, not closeness.
+The encoder dilates the frontier separably, keeps the ego coverage from the last step, and the
+student feeds ONNX Runtime its encoded arrays without ``collate``: each is checked here
+against a brute-force count (or ``collate``) on random inputs, for equality, not closeness
+(the window counts and the nearest distance: ``tests/test_window.py``).
 """
 from __future__ import annotations
 
 import numpy as np
 
 from uav_coverage_core.features.batch import collate
-from uav_coverage_core.features.encoder import (_nearest_distance, _tables, _window_box_sums,
-                                                encode, frontier_mask, perimeter_delta)
+from uav_coverage_core.features.encoder import encode, frontier_mask
 from uav_coverage_core.features.onnx_io import INPUT_NAMES
 from uav_coverage_core.planners.student import StudentPlanner
 from uav_coverage_core.scenario.model import Scenario, UavSpec
@@ -20,19 +19,6 @@ from uav_coverage_core.world.world import World
 
 def _box(mask: np.ndarray, x: int, y: int, r: int) -> np.ndarray:
     return mask[max(y - r, 0):y + r + 1, max(x - r, 0):x + r + 1]
-
-
-def _boundary(mask: np.ndarray) -> int:
-    pad = np.pad(mask, 1)
-    return int(sum(np.count_nonzero(mask & ~np.roll(pad, s, axis=a)[1:-1, 1:-1])
-                   for a, s in ((0, 1), (0, -1), (1, 1), (1, -1))))
-
-
-def _clustered_cells(rng, w: int, h: int, r: int) -> np.ndarray:
-    """A UAV's candidates: every in-grid cell within r of a random centre (edges included)."""
-    cx, cy = int(rng.integers(0, w)), int(rng.integers(0, h))
-    return np.array([(x, y) for y in range(max(cy - r, 0), min(cy + r + 1, h))
-                     for x in range(max(cx - r, 0), min(cx + r + 1, w))], dtype=np.int64)
 
 
 def test_frontier_is_covered_cells_next_to_a_cell_to_cover():
@@ -50,47 +36,6 @@ def test_frontier_is_covered_cells_next_to_a_cell_to_cover():
                     if (dx or dy) and 0 <= y + dy < h and 0 <= x + dx < w)
         got = frontier_mask(covered, free)
         assert got.dtype == bool and np.array_equal(got, want)
-
-
-def test_nearest_distance_is_the_chebyshev_distance_to_the_nearest_true_cell():
-    rng = np.random.default_rng(2)
-    for trial in range(60):
-        h, w = (int(v) for v in rng.integers(1, 61, size=2))
-        mask = rng.random((h, w)) < rng.choice([0.0005, 0.01, 0.3])
-        cells = np.stack([rng.integers(0, w, 20), rng.integers(0, h, 20)], axis=1)
-        limit = max(w, h) if trial % 4 else int(rng.integers(0, max(w, h) + 1))
-        got = _nearest_distance(_tables(mask[None]), cells, limit)
-        ys, xs = np.nonzero(mask)
-        for (x, y), d in zip(cells, got):
-            near = (np.maximum(abs(xs - x), abs(ys - y)).min() if len(xs) else limit + 1)
-            assert d == min(near, limit), (trial, x, y, limit)   # none within limit: limit
-
-
-def test_window_box_sums_equal_counts_on_the_whole_grid():
-    rng = np.random.default_rng(3)
-    for _ in range(40):
-        h, w = (int(v) for v in rng.integers(1, 50, size=2))
-        r = int(rng.integers(0, 4))
-        maps = [rng.random((h, w)) < p for p in (0.2, 0.5, 0.9)]
-        cells = _clustered_cells(rng, w, h, int(rng.integers(0, 4)))
-        got = _window_box_sums(maps, cells, r)
-        want = [[np.count_nonzero(_box(m, x, y, r)) for x, y in cells] for m in maps]
-        assert np.array_equal(got, np.asarray(want))
-
-
-def test_perimeter_delta_on_a_window_of_a_large_grid():
-    rng = np.random.default_rng(4)
-    for trial in range(30):
-        h, w = (int(v) for v in rng.integers(12, 45, size=2))
-        mask = rng.random((h, w)) < rng.uniform(0.2, 0.95)
-        r = int(rng.integers(1, 4))
-        cells = _clustered_cells(rng, w, h, r)
-        base = _boundary(mask)
-        for (x, y), d in zip(cells, perimeter_delta(mask, cells, r)):
-            cut = mask.copy()
-            _box(cut, x, y, r)[...] = False
-            assert d == _boundary(cut) - base, (trial, x, y, r)
-    assert perimeter_delta(mask, np.zeros((0, 2), dtype=np.int64), 1).shape == (0,)
 
 
 def test_student_inputs_are_the_collated_batch_of_its_encoding():

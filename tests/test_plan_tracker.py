@@ -1,6 +1,5 @@
 """The onboard lane plan behind the ``plan_steps`` feature, and the ``compactness`` feature.
 
-- ``perimeter_delta`` against a brute-force boundary count on random masks;
 - ``PlanTracker`` gives a UAV the same costs whether the process scores every UAV (headless)
   or only its own (one policy node per UAV), and its next waypoint costs 0;
 - the inputs the flying student feeds its network (``StudentPlanner.encode_inputs`` with its
@@ -13,7 +12,7 @@ import pytest
 
 from uav_coverage_core.bags.reader import read_mission
 from uav_coverage_core.bags.writer import MissionBagWriter
-from uav_coverage_core.features.encoder import ACTION_NAMES, encode, perimeter_delta
+from uav_coverage_core.features.encoder import ACTION_NAMES, encode
 from uav_coverage_core.features.onnx_io import INPUT_NAMES
 from uav_coverage_core.learning import dataset as ds
 from uav_coverage_core.planners.base import Planner, decide_team
@@ -27,27 +26,6 @@ from uav_coverage_core.world.msg_codec import snapshot_roundtrip
 from uav_coverage_core.world.world import World
 
 A = {n: i for i, n in enumerate(ACTION_NAMES)}
-
-
-def _boundary(mask: np.ndarray) -> int:
-    pad = np.pad(mask, 1)
-    return int(sum(np.count_nonzero(mask & ~np.roll(pad, s, axis=a)[1:-1, 1:-1])
-                   for a, s in ((0, 1), (0, -1), (1, 1), (1, -1))))
-
-
-def test_perimeter_delta_matches_a_brute_force_count():
-    rng = np.random.default_rng(0)
-    for trial in range(30):
-        h, w = rng.integers(3, 12, size=2)
-        mask = rng.random((h, w)) < rng.uniform(0.2, 0.9)
-        r = int(rng.integers(0, 4))
-        cells = np.stack([rng.integers(0, w, 12), rng.integers(0, h, 12)], axis=1)
-        got = perimeter_delta(mask, cells, r)
-        base = _boundary(mask)
-        for (x, y), d in zip(cells, got):
-            cut = mask.copy()
-            cut[max(y - r, 0):y + r + 1, max(x - r, 0):x + r + 1] = False
-            assert d == _boundary(cut) - base, (trial, x, y, r)
 
 
 def test_plan_steps_feature_is_scaled_shifted_far_off_the_plan_clipped_and_checked():

@@ -92,8 +92,6 @@ import numpy as np
 
 from ..world.grid import Cell, footprint_slices
 from ..world.snapshot import Snapshot
-from .boxes import (NEAREST_FIRST, _box_sums, _cheb_to_nearest, _nearest_distance,  # noqa: F401
-                    _perimeter_and_counts, _tables, _window, _window_box_sums, perimeter_delta)
 from .window import (box_counts, crop, geometry, marks, near_obstacle, perimeter_and_counts,
                      rows_of)
 from .onnx_io import ACTION_FEATURES, AGENT_FEATURES, GLOBAL_FEATURES, MIN_GRID, SPATIAL_CHANNELS
@@ -198,7 +196,7 @@ def nearest_distance(todo: np.ndarray, cells: np.ndarray) -> np.ndarray:
     ``todo`` (H, W), which holds one. Separable: per row y, the distance along x from the
     candidate's column to the row's nearest True cell (running max / min of their columns),
     then the smallest ``max(|y - cy|, that)`` over the rows: a dozen array operations
-    whatever the grid holds (``boxes._nearest_distance`` gives the same)."""
+    whatever the grid holds."""
     h, w = todo.shape
     big = 4 * max(w, h)                  # farther than any cell: a row with no True cell
     col = np.arange(w)

@@ -6,9 +6,9 @@ A candidate lies within r of the ego, its footprint within 2r, and the cells jus
 footprint within 2r + 1: all inside the window centred on the ego, so each count is one
 product of the cropped map with a fixed 0/1 matrix instead of a summed-area table per map
 (the encoder's actions took about half the time this way). Cells are ``(x, y)``; windows are indexed
-``[y, x]`` and flattened row-major; cells outside the grid read False (as ``boxes`` clips).
-``boxes`` computes the same counts by summed-area tables on any cells: ``tests/test_window.py``
-holds the two equal, and both to brute-force counts.
+``[y, x]`` and flattened row-major; cells outside the grid read False (the footprints are clipped to the grid).
+``tests/test_window.py`` holds every count to a brute-force count (they replaced summed-area
+tables of the whole grid per map, bit for bit).
 """
 from __future__ import annotations
 
@@ -123,8 +123,7 @@ def near_obstacle(flat_obstacles: np.ndarray, geo: Geometry, rows: np.ndarray) -
 def perimeter_and_counts(flat: np.ndarray, geo: Geometry, rows: np.ndarray
                          ) -> tuple[np.ndarray, np.ndarray]:
     """``(perimeter delta, True cells in the footprint)`` per candidate row of the cropped
-    mask ``flat`` (L * L + 1,) bool: as ``boxes._perimeter_and_counts``, how the mask's
-    boundary length [cell edges] changes if the candidate's footprint is removed from it
+    mask ``flat`` (L * L + 1,) bool: how the mask's boundary length [cell edges] changes if the candidate's footprint is removed from it
     (one product with ``geo.perimeter_matrix``)."""
     size = geo.size
     m = flat[:-1].reshape(size, size)
