@@ -71,6 +71,19 @@ def test_collect_writes_bags_summary_and_resumes(tmp_path, capsys):
         collect(out, CollectConfig(**{**TINY, "seed": 4}), 4, progress=False)
 
 
+def test_no_greedy_reports_no_comparison(tmp_path):
+    """``--no-greedy``: the greedy planner is not flown, so the summary compares nothing
+    (it once reported the teacher's own steps as greedy's, a ratio of 1.000)."""
+    from uav_coverage_core.runner.collect import report
+    cfg = CollectConfig(**{**TINY, "teacher": "expert"}, compare_greedy=False)
+    data = collect(tmp_path / "ng", cfg, 2, jobs=1, progress=False)
+    assert data["teacher_steps_mean"] > 0 and data["greedy_compared"] == 0
+    assert data["greedy_steps_mean"] is None and data["ratio"] is None
+    assert data["greedy_reached"] == 0 and "greedy: not flown" in report(data)
+    ep = json.loads((episode_dir(tmp_path / "ng", 0) / "episode.json").read_text())
+    assert ep["greedy"] is None
+
+
 def test_ctrl_c_then_resume(tmp_path):
     """Ctrl-C (SIGINT to the process group, workers included) mid-collection, then the same
     collection again: finished episodes stay as they are, the others are flown."""

@@ -227,8 +227,10 @@ def record_episode(cfg: CollectConfig, index: int, out: str | Path) -> dict:
     teacher = summary(result)
     if cfg.compare_greedy and cfg.teacher != "greedy":
         greedy = summary(run_mission(scenario, _planner("greedy")))
-    else:
+    elif cfg.teacher == "greedy":
         greedy = teacher
+    else:
+        greedy = None                           # --no-greedy: not flown, nothing to compare
     data = {
         "index": index, "scenario": scenario.name, "scenario_seed": scenario.seed,
         "grid": [scenario.width, scenario.height], "uavs": len(scenario.uavs),
@@ -240,8 +242,9 @@ def record_episode(cfg: CollectConfig, index: int, out: str | Path) -> dict:
         "reached": teacher["reached"], "final_coverage": teacher["final_coverage"],
         "lower_bound": teacher["lower_bound"],
         "violations": int(sum(teacher["violations"].values())),
-        "greedy": {"steps": greedy["steps"], "steps_run": greedy["steps_run"],
-                   "reached": greedy["reached"]},
+        "greedy": None if greedy is None else {
+            "steps": greedy["steps"], "steps_run": greedy["steps_run"],
+            "reached": greedy["reached"]},
         "decisions": rec.decisions, "rows": rec.rows, "messages": counts,
         "wall_s": round(time.perf_counter() - t0, 3),
     }
@@ -337,18 +340,22 @@ def summarize(out: str | Path, episodes: int) -> dict:
     cfg = json.loads((out / CONFIG_FILE).read_text())
     eps = [d for i in range(episodes) if (d := load_episode(episode_dir(out, i), i))]
     teacher = [_steps_or_run(d) for d in eps]
-    greedy = [_steps_or_run(d["greedy"]) for d in eps]
-    ratios = [t / g for t, g in zip(teacher, greedy) if t > 0 and g > 0]
+    compared = [d for d in eps if d.get("greedy")]     # episodes collected with --no-greedy lack it
+    greedy = [_steps_or_run(d["greedy"]) for d in compared]
+    ratios = [_steps_or_run(d) / g for d, g in zip(compared, greedy)
+              if _steps_or_run(d) > 0 and g > 0]
     mt, mg = _mean(teacher), _mean(greedy)
+    mc = _mean(_steps_or_run(d) for d in compared)
     data = {
         "config": cfg, "episodes": len(eps), "episodes_requested": episodes,
         "missing": [i for i in range(episodes) if not any(d["index"] == i for d in eps)],
         "decisions": sum(d["decisions"] for d in eps), "rows": sum(d["rows"] for d in eps),
         "teacher_steps_mean": mt, "greedy_steps_mean": mg,
-        "ratio": (mt / mg) if mt and mg else None,
+        "greedy_compared": len(compared),
+        "ratio": (mc / mg) if mc and mg else None,
         "ratio_geomean": float(np.exp(np.mean(np.log(ratios)))) if ratios else None,
         "teacher_reached": sum(bool(d["reached"]) for d in eps),
-        "greedy_reached": sum(bool(d["greedy"]["reached"]) for d in eps),
+        "greedy_reached": sum(bool(d["greedy"]["reached"]) for d in compared),
         "violations": sum(d["violations"] for d in eps),
         "with_dynamic": sum(bool(d["dynamic"]) for d in eps),
         "with_static": sum(bool(d["static"]) for d in eps),
@@ -371,9 +378,12 @@ def report(data: dict) -> str:
         + (f" ({len(data['ran'])} flown now)" if "ran" in data else ""),
         f"rows: {data['rows']} (decisions x candidates; {data['decisions']} decisions)",
         f"teacher {cfg['teacher']}: {f(data['teacher_steps_mean'])} steps/episode "
-        f"(reached tau in {data['teacher_reached']}); greedy: {f(data['greedy_steps_mean'])} "
-        f"(reached {data['greedy_reached']}); ratio {f(data['ratio'], '{:.3f}')} "
-        f"(geometric mean {f(data['ratio_geomean'], '{:.3f}')})",
+        f"(reached tau in {data['teacher_reached']}); "
+        + (f"greedy: {f(data['greedy_steps_mean'])} (reached {data['greedy_reached']} of "
+           f"{data.get('greedy_compared', data['episodes'])} flown); "
+           f"ratio {f(data['ratio'], '{:.3f}')} "
+           f"(geometric mean {f(data['ratio_geomean'], '{:.3f}')})"
+           if data['greedy_steps_mean'] is not None else "greedy: not flown (--no-greedy)"),
         f"with dynamic obstacles: {data['with_dynamic']}, static: {data['with_static']}, "
         f"failures/joins: {data['with_events']}; violations: {data['violations']}",
     ]
