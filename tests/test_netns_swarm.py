@@ -65,9 +65,9 @@ def test_faults_over_lossy_links_reach_tau_with_nothing_left(tmp_path):
     """4 drones, 10 ms, 2 % loss; UAV 1's policy node SIGKILLed at step 3 and started again
     at step 6; UAV 2 cut off the radio for 4 s at step 9 (on a loaded machine a 2 s cut fell
     inside one long round, after UAV 2's intent was in, and hid nothing). tau, 0 violations,
-    both faults seen in the rounds, every namespace, TAP and process gone. The shipped student flies (it keeps
-    the onboard lane plan, so its intents carry the plan's fingerprint): after recovery every
-    drone's plan is the swarm's again."""
+    both faults seen in the rounds, every namespace, TAP and process gone. The shipped student
+    flies (it keeps the onboard lane plan, so its intents carry the plan's fingerprint): after
+    recovery every drone's plan is the swarm's again."""
     out = tmp_path / "run"
     p = run(command(scenario(tmp_path), out, "--link", "delay=10ms,loss=2%",
                     "--fault", "kill:uav1@step3,restart@step6",
