@@ -174,7 +174,9 @@ def test_killing_the_simulator_ends_the_run_with_a_clear_line_from_every_drone(t
     (no hang), with the mission as far as it got and nothing left behind."""
     out = tmp_path / "run"
     t0 = time.monotonic()
-    p = run(command(scenario(tmp_path), out, "--fault", "kill-sim@step4"), timeout=120)
+    # paced: on a quick machine the whole mission flew before the runner saw step 4
+    p = run(command(scenario(tmp_path), out, "--fault", "kill-sim@step4", "--step-period",
+                    "0.2"), timeout=120)
     assert p.returncode == 0, p.stdout + p.stderr
     assert time.monotonic() - t0 < 100
     data = json.loads((out / "summary.json").read_text())
