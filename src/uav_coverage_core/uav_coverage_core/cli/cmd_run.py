@@ -119,6 +119,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ros", action="store_true",
                         help="fly on ROS 2 (simulator and policy nodes) instead of headless")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--model", metavar="FILE", default=None,
+                        help="--policy student: the .onnx student to fly (default "
+                             "$UAV_COVERAGE_STUDENT_MODEL, else models/student.onnx), e.g. "
+                             "models/student_paper_features.onnx; summary.json names it")
     parser.add_argument("--intent-deadline", type=_deadline, default=None, metavar="S",
                         help="--ros: seconds a round waits for the UAVs' intents before the "
                              "late ones stay (the simulator's intent_deadline_s, 0.01..60; "
@@ -322,7 +326,8 @@ def handle(args: argparse.Namespace) -> int:
             setattr(args, flag, None)   # a Namespace made without these flags
     check_mavlink(args, scenario)
     check_host_arguments(args, scenario)   # --hosts netns: flags, root, namespaces
-    run_checks.check_student(args.policy)   # before any folder or process
+    # before any folder or process; over ROS the policy nodes load the same file
+    args.student_model = run_checks.check_student(args.policy, getattr(args, "model", None))
     if getattr(args, "intent_deadline", None) is not None and not args.ros:
         raise CliError("--intent-deadline is for --ros runs (the simulator's round deadline)")
     if getattr(args, "step_period", None) is not None and not args.ros:
@@ -387,6 +392,8 @@ def handle(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.close()
     data = summary(result)
+    if args.student_model:
+        data["model"] = args.student_model
     if recorder is not None:
         data["teacher"] = recorder.report()
     paths = write_outputs(data, out)

@@ -33,16 +33,24 @@ def check_out_text(text: str) -> None:
         raise CliError("--out is empty: give the output folder, e.g. --out runs/mission")
 
 
-def check_student(policy: str) -> None:
-    """Load the student model the run would fly (``$UAV_COVERAGE_STUDENT_MODEL`` or
-    models/student.onnx, as the policy nodes resolve it) and refuse a bad one now."""
+def check_student(policy: str, model: Optional[str] = None) -> Optional[str]:
+    """Load the student model the run would fly (``--model``, else
+    ``$UAV_COVERAGE_STUDENT_MODEL`` or models/student.onnx) and refuse a bad one now; the
+    path is then set in ``$UAV_COVERAGE_STUDENT_MODEL``, so the policy nodes of a ``--ros``
+    run load the very file checked here. Returns that path (None for other policies)."""
     if policy not in ("student", "onnx"):
-        return
-    from ..planners.student import StudentModelError, StudentPlanner
+        if model is not None:
+            raise CliError(f"--model is for --policy student (the .onnx file it flies), "
+                           f"not --policy {policy}")
+        return None
+    from ..planners.student import MODEL_ENV, StudentModelError, StudentPlanner
     try:
-        StudentPlanner(watch=False)
+        planner = StudentPlanner(model, watch=False)
     except StudentModelError as e:
         raise CliError(str(e)) from None
+    path = str(Path(planner.model_path).resolve())
+    os.environ[MODEL_ENV] = path
+    return path
 
 
 OFFLINE_POLICIES = {"rollout": "the rollout teacher flies the whole team ahead for every "

@@ -158,6 +158,8 @@ def _fly(args) -> int:
             "connection:=")) for u, argv in mission.bridges}
     if mission.teacher_params is not None:
         data["teacher"] = _teacher_costs(mission.teacher_bag_dir)
+    if getattr(args, "student_model", None):
+        data["model"] = args.student_model       # every policy node loaded this file
     paths = write_outputs(data, out, flown=tracks)
     print(report_line(data))
     if data.get("flight"):
