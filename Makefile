@@ -3,12 +3,13 @@ SHELL := /bin/bash
 .DEFAULT_GOAL := help
 PYTEST_ARGS ?= tests/
 PYTEST_TIMEOUT ?= 300
+DEMO_OUT ?= runs/demo
 
 .PHONY: help setup test demo clean
 
 help:
 	@echo "make setup  - create .venv, install the pinned deps, fix the ROS wheels, colcon build"
-	@echo "make demo   - set up, then fly the shipped student over ROS 2 (one policy node per UAV) into runs/demo"
+	@echo "make demo   - set up, then fly the shipped student over ROS 2 (one policy node per UAV) into runs/demo (DEMO_OUT=DIR for another folder)"
 	@echo "make test   - set up, then run the tests (PYTEST_ARGS='tests/test_x.py -k name' to select)"
 	@echo "make clean  - remove .venv build install log runs"
 
@@ -26,14 +27,14 @@ test: setup
 # The shipped student (models/student.onnx, installed into share/uav_policy_node/models) flies,
 # one policy node per UAV over ROS 2; then how to look at the bag.
 demo: setup
-	.venv/bin/uav-coverage run --ros --scenario scenarios/demo.yaml --policy student --out runs/demo
+	.venv/bin/uav-coverage run --ros --scenario scenarios/demo.yaml --policy student --out $(DEMO_OUT)
 	@echo ""
-	@echo "Look at the mission (runs/demo/bag, rosbag2 MCAP with its message definitions):"
-	@echo "  Foxglove: open runs/demo/bag/bag.mcap (File > Open local file); a 3D panel with"
+	@echo "Look at the mission ($(DEMO_OUT)/bag, rosbag2 MCAP with its message definitions):"
+	@echo "  Foxglove: open $(DEMO_OUT)/bag/bag.mcap (File > Open local file); a 3D panel with"
 	@echo "    /occupancy and /coverage (maps, frame 'map') and /swarm/markers (footprints, paths),"
 	@echo "    a Plot of /swarm/status.coverage, Raw Messages of /swarm/state and /swarm/intents."
 	@echo "  RViz (a full ROS 2 install with rosbag2, this workspace built and sourced):"
-	@echo "    ros2 bag play runs/demo/bag   then   rviz2   with Fixed Frame 'map', a Map display"
+	@echo "    ros2 bag play $(DEMO_OUT)/bag   then   rviz2   with Fixed Frame 'map', a Map display"
 	@echo "    for /occupancy and one for /coverage (Durability: Transient Local), a MarkerArray"
 	@echo "    display for /swarm/markers."
 
