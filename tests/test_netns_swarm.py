@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from ros_helpers import bag_messages, sigint_as_in_a_terminal
+from ros_helpers import bag_messages, processes_mentioning, sigint_as_in_a_terminal
 from uav_coverage_core.bags.reader import read_mission
 from uav_coverage_core.hosts.netns import leftovers, namespaces_unavailable
 from uav_coverage_core.runner.ros_mission import pick_domain
@@ -186,3 +186,29 @@ def test_killing_the_simulator_ends_the_run_with_a_clear_line_from_every_drone(t
         log = (out / "logs" / f"uav{u}.log").read_text()
         assert "no /swarm/state for" in log, log[-2000:]
     assert leftovers(manifest(out)) == []
+
+
+def test_a_discovery_server_on_the_ground_flies_the_headless_mission(tmp_path):
+    """``--discovery-server``: a Fast DDS discovery server in the ground namespace and every
+    node its client (no simple discovery over the radio: a node that cannot reach the server
+    finds no peer, and the mission would not start). The mission is the headless one, the
+    recorder (a super client) has every intent, and the server is gone at the end."""
+    from uav_coverage_core.planners.greedy import GreedyPlanner
+    from uav_coverage_core.runner.headless import run_mission, summary
+    from uav_coverage_core.scenario.loader import load_scenario
+
+    sc = scenario(tmp_path, max_steps=60)
+    out = tmp_path / "ds"
+    p = run(command(sc, out, "--link", "delay=5ms", "--discovery-server"))
+    assert p.returncode == 0, p.stdout + p.stderr
+    data = json.loads((out / "summary.json").read_text())
+    alone = summary(run_mission(load_scenario(sc), GreedyPlanner()))
+    assert data["reached"] and data["violations"] == NO_VIOLATIONS and not data["ros"]["missing"]
+    assert data["trajectories"] == alone["trajectories"] and data["steps"] == alone["steps"]
+    assert data["ros"]["hosts"]["discovery_server"] is True
+    assert (out / "logs" / "discovery_server.log").is_file()
+    steps = [s for s in read_mission(out / "bag").steps if s.snapshot.agents]
+    assert all(sorted(i.uav_id for i in s.intents if i.attempt == 0) == [0, 1, 2, 3]
+               for s in steps[:data["steps"]]), "the recorder missed intents"
+    assert leftovers(manifest(out)) == []
+    assert processes_mentioning(str(out)) == []

@@ -97,6 +97,7 @@ class NetnsMission(RosMission):
             self.domain = pick_domain()
         self.env = self.child_env() if self.env is None else self.netns_env(self.env)
         if self.discovery_server:
+            self.clear_logs()          # before the server's log is opened, not after
             self._start_server()
         return super().start()
 

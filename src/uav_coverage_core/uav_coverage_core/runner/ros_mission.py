@@ -99,6 +99,7 @@ class RosMission:
     killed: set = field(default_factory=set)   # nodes stopped on purpose (``kill``)
     warned: set = field(default_factory=set)
     recorder_restarts: list = field(default_factory=list)   # ``ros_recorder``: [{step, ...}]
+    logs_cleared: bool = False             # ``clear_logs`` ran for this run
 
     @property
     def bag_dir(self) -> Path:
@@ -141,6 +142,15 @@ class RosMission:
     def __exit__(self, *exc) -> None:
         self.stop()
 
+    def clear_logs(self) -> None:
+        """Remove the logs an earlier run left in ``--out/logs``, once a run (the folder's
+        lock keeps other runs out): a subclass that starts a process before ``start`` (the
+        netns discovery server) clears them first, so its log is kept."""
+        if not self.logs_cleared:
+            for old in (self.out_dir / "logs").glob("*.log"):
+                old.unlink()
+            self.logs_cleared = True
+
     def start(self) -> "RosMission":
         """Start recorder, policy nodes (or the teacher), bridges, then the simulator."""
         self.out_dir.mkdir(parents=True, exist_ok=True)
@@ -150,8 +160,7 @@ class RosMission:
             self.env = self.child_env()
         self.status_path.unlink(missing_ok=True)
         self.flight_path.unlink(missing_ok=True)
-        for old in (self.out_dir / "logs").glob("*.log"):
-            old.unlink()     # this run's logs only (the folder's lock keeps others out)
+        self.clear_logs()
         if self.mavlink == "sim":                    # --mavlink sim: our vehicle model per UAV
             from .mavlink_args import start_sim_vehicles
             start_sim_vehicles(self)
