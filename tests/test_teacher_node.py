@@ -246,6 +246,21 @@ def wait_for(predicate, timeout_s, what):
         time.sleep(0.05)
 
 
+def fly_taught(m: "Mission", scenario, teacher_params: dict, timeout_s: float = 60,
+               **sim_params):
+    """One teacher node, then the simulator on ``scenario``; the mission flown to its end,
+    the teacher stopped by SIGTERM (its bag closed), every process of ``m`` stopped. Returns
+    the teacher's process (its log stays)."""
+    try:
+        teacher = m.teacher("teacher", **teacher_params)
+        sim = m.sim(scenario, **sim_params)
+        assert sim.popen.wait(timeout=timeout_s) == 0, sim.tail()
+        assert stop(teacher, signal.SIGTERM) == 0
+    finally:
+        m.stop()
+    return teacher
+
+
 def stop(proc, sig=signal.SIGINT, timeout_s=10):
     os.killpg(proc.popen.pid, sig)
     return proc.popen.wait(timeout=timeout_s)
@@ -372,14 +387,8 @@ def test_teacher_node_over_gemini_keeps_the_key_secret(tmp_path):
         server.push(Error(429, retry_delay="0.2s"), Reply("not json at all"),
                     *[Error(500, echo_key=True)] * 3)
         m = Mission(tmp_path, domain, {"GEMINI_API_KEY": SECRET})
-        try:
-            teacher = m.teacher("teacher", backend="gemini", base_url=server.url,
-                                timeout_s=5.0, attempts=3, bag_dir=str(bags))
-            sim = m.sim(sc, intent_deadline_s=10.0)
-            assert sim.popen.wait(timeout=60) == 0, sim.tail()
-            assert stop(teacher, signal.SIGTERM) == 0
-        finally:
-            m.stop()
+        teacher = fly_taught(m, sc, dict(backend="gemini", base_url=server.url, timeout_s=5.0,
+                                         attempts=3, bag_dir=str(bags)), intent_deadline_s=10.0)
         requests = list(server.requests)
     st = m.status()
     assert st["done"] and st["reached"]

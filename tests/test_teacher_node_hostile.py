@@ -6,9 +6,8 @@ every step with every candidate's value."""
 from __future__ import annotations
 
 import json
-import signal
 
-from test_teacher_node import Mission, check_steps, ros_domain, scenario_file, stop
+from test_teacher_node import Mission, check_steps, fly_taught, ros_domain, scenario_file
 from test_teacher_servers import Drip, FakeLLMServer, Hang, Raw
 from uav_coverage_core.bags import read_mission
 
@@ -24,15 +23,9 @@ def test_a_garbage_then_silent_server_costs_no_round_and_the_breaker_spares_it(t
         server.push(Raw(b'{"candidates": [{"content": {"parts": [1, 2]}}]}'),
                     Drip(body=b'{"candidates": []}', every_s=0.3))
         m = Mission(tmp_path, domain, {"GEMINI_API_KEY": KEY})
-        try:
-            teacher = m.teacher("teacher", backend="gemini", base_url=server.url,
-                                timeout_s=0.6, attempts=1, retries=0, decision_budget_s=1.0,
-                                bag_dir=str(bags))
-            sim = m.sim(sc, intent_deadline_s=3.0)
-            assert sim.popen.wait(timeout=120) == 0, sim.tail()
-            assert stop(teacher, signal.SIGTERM) == 0
-        finally:
-            m.stop()
+        teacher = fly_taught(m, sc, dict(backend="gemini", base_url=server.url, timeout_s=0.6,
+                                         attempts=1, retries=0, decision_budget_s=1.0,
+                                         bag_dir=str(bags)), timeout_s=120, intent_deadline_s=3.0)
         requests = list(server.requests)
     st = m.status()
     assert st["done"] and st["reached"] and st["missing"] == [] and st["rejected"] == []
