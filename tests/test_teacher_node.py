@@ -4,17 +4,15 @@ domains, started as ``ros2 run`` would; the real google-genai SDK against the te
 ``generateContent`` server. Also the corrective re-query the node sends after a rejection."""
 from __future__ import annotations
 
-import contextlib
-import fcntl
 import json
-import os
 import signal
 import time
-from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
 
+from teacher_mission import (Mission, check_steps, fly_taught, ros_domain, scenario_file, stop,
+                             wait_for)
 from test_teacher_servers import Error, FakeLLMServer, Reply
 from uav_coverage_core.bags import read_mission, scan_mcap
 from uav_coverage_core.cli.main import main
@@ -23,23 +21,6 @@ from uav_coverage_core.world.msg_codec import states_fields
 from uav_coverage_core.world.world import World
 
 SECRET = "AIzaSy-teacher-node-s3cr3t-4e1c9b77"
-SCENARIO = """\
-name: {name}
-seed: 5
-grid: {{width: {w}, height: {h}}}
-threshold: {tau}
-max_steps: 150
-uavs:
-{uavs}"""
-
-
-def scenario_file(folder: Path, name="teach", w=12, h=10, tau=0.95,
-                  uavs=((0, 1, (0, 0)), (1, 2, (11, 9)), (2, 1, (6, 5)))) -> Path:
-    lines = "".join(f"  - {{id: {i}, radius: {r}, start: [{s[0]}, {s[1]}]}}\n"
-                    for i, r, s in uavs)
-    path = folder / f"{name}.yaml"
-    path.write_text(SCENARIO.format(name=name, w=w, h=h, tau=tau, uavs=lines))
-    return path
 
 
 # ------------------------------------------------------------------------------ headless
@@ -163,109 +144,6 @@ def test_a_cut_bag_is_recovered_unless_its_writer_holds_the_lock(tmp_path):
 
 
 # ----------------------------------------------------------------------------- over ROS
-DOMAINS = range(170, 180)
-
-
-@contextlib.contextmanager
-def ros_domain():
-    """A domain id of 170..179 held by a lock file (shared with the mission runner's)."""
-    from uav_coverage_core.runner.ros_mission import LOCK_DIR
-
-    LOCK_DIR.mkdir(parents=True, exist_ok=True)
-    for d in DOMAINS:
-        f = open(LOCK_DIR / f"{d}.lock", "w")
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            f.close()
-            continue
-        try:
-            yield d
-        finally:
-            f.close()
-        return
-    pytest.skip("every ROS domain 170..179 is in use")
-
-
-class Mission:
-    """The simulator and teacher node processes of one test, all stopped at the end."""
-
-    def __init__(self, folder: Path, domain: int, extra_env: dict | None = None):
-        from uav_coverage_core.workspace import WorkspaceError, workspace_env
-
-        try:
-            env = workspace_env()
-        except WorkspaceError as e:
-            pytest.skip(f"no built workspace: {e}")
-        env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-                   PYTHONUNBUFFERED="1", RCUTILS_COLORIZED_OUTPUT="0", **(extra_env or {}))
-        for k in ("GEMINI_API_KEY", "GOOGLE_API_KEY"):
-            if k not in (extra_env or {}):
-                env.pop(k, None)
-        self.env, self.folder, self.procs = env, folder, []
-        self.status_path = folder / "status.json"
-
-    def start(self, name, pkg, exe, params):
-        from uav_coverage_core.runner.ros_mission import NodeProcess, node_command
-
-        proc = NodeProcess(name, node_command(pkg, exe, env=self.env, params=params),
-                           self.folder / f"{name}.log").start(self.env)
-        self.procs.append(proc)
-        return proc
-
-    def teacher(self, name, **params):
-        proc = self.start(name, "llm_teacher_node", "teacher_node", params)
-        wait_for(lambda: "; ready" in proc.log.read_text() or not proc.running, 30, name)
-        assert proc.running, proc.tail()
-        return proc
-
-    def sim(self, scenario, **params):
-        # One teacher publishes for every UAV; wait_for_publishers is honoured by simulators
-        # that have it, the others start after start_timeout_s.
-        p = {"scenario": str(scenario), "status_file": str(self.status_path),
-             "wait_for_subscribers": 1, "wait_for_publishers": 1, "start_timeout_s": 5.0,
-             "linger_s": 0.5, **params}
-        return self.start("sim", "uav_coverage_sim", "sim_node", p)
-
-    def status(self):
-        try:
-            return json.loads(self.status_path.read_text())
-        except (OSError, ValueError):
-            return None
-
-    def stop(self):
-        from uav_coverage_core.runner.ros_mission import stop_processes
-        stop_processes(self.procs, grace_s=5.0)
-
-
-def wait_for(predicate, timeout_s, what):
-    end = time.monotonic() + timeout_s
-    while not predicate():
-        if time.monotonic() > end:
-            raise AssertionError(f"no {what} within {timeout_s} s")
-        time.sleep(0.05)
-
-
-def fly_taught(m: "Mission", scenario, teacher_params: dict, timeout_s: float = 60,
-               **sim_params):
-    """One teacher node, then the simulator on ``scenario``; the mission flown to its end,
-    the teacher stopped by SIGTERM (its bag closed), every process of ``m`` stopped. Returns
-    the teacher's process (its log stays)."""
-    try:
-        teacher = m.teacher("teacher", **teacher_params)
-        sim = m.sim(scenario, **sim_params)
-        assert sim.popen.wait(timeout=timeout_s) == 0, sim.tail()
-        assert stop(teacher, signal.SIGTERM) == 0
-    finally:
-        m.stop()
-    return teacher
-
-
-def stop(proc, sig=signal.SIGINT, timeout_s=10):
-    os.killpg(proc.popen.pid, sig)
-    return proc.popen.wait(timeout=timeout_s)
-
-
 @pytest.fixture
 def mission(tmp_path):
     with ros_domain() as domain:
@@ -274,39 +152,6 @@ def mission(tmp_path):
             yield m
         finally:
             m.stop()
-
-
-def check_steps(rec, uavs: int, source: str, partial_ends: bool = False):
-    """Every deciding step holds its state and one first intent per UAV with the value and
-    reason of every candidate. ``partial_ends``: a bag cut by a kill, or started mid-mission
-    (it records the states that came while the node was starting, which nobody decided on:
-    the simulator reports those UAVs missing), holds fewer intents at its ends."""
-    deciding = [s for s in rec.steps if s.snapshot.agents]
-    if partial_ends:
-        by_step = {s.step: s for s in rec.steps}
-        while deciding and not deciding[0].intents:
-            after = by_step.get(deciding.pop(0).step + 1)   # its round's status
-            assert after is None or list(after.status.missing) == list(range(uavs))
-        assert len(deciding) >= 3
-    # ends: the first step, and the last two (the executor may take the next state before
-    # the intents that came just before it, and the cut may fall between them)
-    ends = (0, len(deciding) - 2, len(deciding) - 1) if partial_ends else ()
-    for k, s in enumerate(deciding):
-        first = [i for i in s.intents if i.attempt == 0]
-        ids = sorted(i.uav_id for i in first)
-        if k in ends:
-            assert len(set(ids)) == len(ids) and set(ids) <= set(range(uavs)), s.step
-        else:
-            assert ids == list(range(uavs)), s.step
-        cells = [a.cell for a in s.snapshot.agents]
-        assert len(set(cells)) == len(cells)
-        for i in first:
-            v = i.values
-            if k in ends and not v.cells:
-                continue   # a cut bag may lose the values copy (/swarm/intent_values) at its ends
-            assert v.cells == tuple(s.snapshot.actions(i.uav_id)) and i.cell in v.cells
-            assert all(0 <= x <= 100 for x in v.scores) and all(v.reasons)
-            assert i.source.startswith(source)
 
 
 def test_teacher_node_flies_a_mission_and_records_every_step(mission, tmp_path):

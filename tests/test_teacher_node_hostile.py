@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import json
 
-from test_teacher_node import Mission, check_steps, fly_taught, ros_domain, scenario_file
+from teacher_mission import Mission, check_steps, fly_taught, ros_domain, scenario_file
 from test_teacher_servers import Drip, FakeLLMServer, Hang, Raw
 from uav_coverage_core.bags import read_mission
 
