@@ -4,7 +4,6 @@ flown to its end, and the check that a bag holds every step with every candidate
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import json
 import os
 import signal
@@ -38,23 +37,17 @@ DOMAINS = range(170, 180)
 
 @contextlib.contextmanager
 def ros_domain():
-    """A domain id of 170..179 held by a lock file (shared with the mission runner's)."""
-    from uav_coverage_core.runner.ros_mission import LOCK_DIR
+    """A domain id of 170..179 held by a lock file (the mission runner's ``pick_domain``)."""
+    from uav_coverage_core.runner.ros_processes import RosMissionError, pick_domain
 
-    LOCK_DIR.mkdir(parents=True, exist_ok=True)
-    for d in DOMAINS:
-        f = open(LOCK_DIR / f"{d}.lock", "w")
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            f.close()
-            continue
-        try:
-            yield d
-        finally:
-            f.close()
-        return
-    pytest.skip("every ROS domain 170..179 is in use")
+    try:
+        domain = pick_domain({}, ids=DOMAINS)
+    except RosMissionError:
+        pytest.skip("every ROS domain 170..179 is in use")
+    try:
+        yield domain.id
+    finally:
+        domain.release()
 
 
 class Mission:
