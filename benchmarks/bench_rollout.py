@@ -33,7 +33,7 @@ from uav_coverage_core.bench.common import Method, TEACHER, geomean, job, run_jo
 from uav_coverage_core.bench.general import GeneralConfig, general_scenarios, summarise
 from uav_coverage_core.planners.registry import PLANNERS, register
 from uav_coverage_core.planners.rollout import (DEFAULT_BUDGET, DEFAULT_HORIZON, DEFAULT_K,
-                                                RolloutPlanner)
+                                                DEFAULT_PLANS, RolloutPlanner)
 from uav_coverage_core.scenario.table3 import TABLE3
 
 
@@ -153,7 +153,8 @@ def main(argv=None) -> int:
                     help="rollout horizon [steps]; 0: the whole mission")
     ap.add_argument("--budget", type=int, nargs="+", default=[DEFAULT_BUDGET or 0],
                     help="UAV decisions a rollout may take (horizon <= budget // UAVs); 0: none")
-    ap.add_argument("--plans", choices=("off", "on", "both"), default="off",
+    ap.add_argument("--plans", choices=("off", "on", "both"),
+                    default="on" if DEFAULT_PLANS else "off",
                     help="compare the partition settings' whole flights at the first decision")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", metavar="OUT", help="write every figure to this JSON file")

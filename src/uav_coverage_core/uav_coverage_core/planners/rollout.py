@@ -25,14 +25,18 @@ worst rolled-out one; blocked cells 0. Each reason says what its rollout gave.
 Cost per decision: ``k`` rollouts of up to ``horizon`` team steps, each step one expert
 decision per UAV (``benchmarks/bench_rollout.py`` measures it).
 
-Defaults, by measurement (README, "Teacher"): ``k = 4``, ``horizon = 60`` (every Table III
-mission whole): Table III x 20 1.623x the area bound against the expert's 1.689x, never more
-steps; a 20-step horizon with the plan's cost-to-go was worse (Table III x 5: 0.983x the
-expert, 3 missions slower than it) and ``k = 8`` hardly better than 4 at twice the cost.
-Options: ``budget`` caps the UAV decisions of a rollout; ``replan`` also flies each candidate
-with a new expert plan at the next step; ``plans`` picks the partition settings at the first
-decision by their whole flights (``PLAN_VARIANTS``). All keep the expert's own pick among
-those compared, so the improvement above holds.
+Defaults, by measurement (README, "Teacher"; 2026-12-24, Table III x 20 and the general
+suite's first 3 missions a family): ``k = 8``, ``horizon = 60`` (every Table III mission
+whole), ``plans`` on: 1.590x the area bound, 0.941x the expert on Table III x 20 (k = 4 without
+``plans``: 1.623x, 0.961x; k = 16: 1.587x at twice the cost; 17 partition settings instead of
+6: no gain) and 0.895x the expert on the general suite (k = 4: 0.933x; ``dynamic`` 0.954x
+against 1.032x), never more steps than the expert, 22 ms a decision on Table III and 51 ms on
+the general suite. A 20-step horizon with the plan's cost-to-go was worse (Table III x 5:
+0.983x the expert, 3 missions slower than it). Options: ``budget`` caps the UAV decisions of
+a rollout; ``replan`` also flies each candidate with a new expert plan at the next step;
+``plans`` picks the partition settings at the first decision by their whole flights
+(``PLAN_VARIANTS``). All keep the expert's own pick among those compared, so the improvement
+above holds.
 """
 from __future__ import annotations
 
@@ -46,10 +50,11 @@ from ..world.snapshot import AgentView, Snapshot
 from .base import ActionValues, Planner, blocked_cells
 from .expert import ExpertPlanner
 
-DEFAULT_K = 4            # candidates rolled out per decision
+DEFAULT_K = 8            # candidates rolled out per decision
 DEFAULT_HORIZON = 60     # [steps] a rollout flies at most (Table III missions: all of it)
 DEFAULT_REPLAN = False   # True: also roll each candidate out with a new plan at the next step
 DEFAULT_BUDGET = None    # UAV decisions a rollout may take: horizon <= budget // UAVs
+DEFAULT_PLANS = True     # the partition settings chosen by whole flights at the first decision
 # ``plans``: the partition settings (``expert_lanes.make_plan``) whose whole expert flights are
 # compared at the first decision; the best becomes the base expert (the default first: ties)
 PLAN_VARIANTS = ({}, {"efficiency": 0.5}, {"efficiency": 0.7}, {"efficiency": 0.9},
@@ -131,7 +136,7 @@ class RolloutPlanner(Planner):
 
     def __init__(self, k: int = DEFAULT_K, horizon: Optional[int] = DEFAULT_HORIZON,
                  step_limit: int = 300, replan: bool = DEFAULT_REPLAN,
-                 budget: Optional[int] = DEFAULT_BUDGET, plans: bool = False):
+                 budget: Optional[int] = DEFAULT_BUDGET, plans: bool = DEFAULT_PLANS):
         if int(k) < 1:
             raise ValueError(f"k must be >= 1, got {k}")
         if horizon is not None and int(horizon) < 1:
