@@ -341,11 +341,10 @@ def summarize(out: str | Path, episodes: int) -> dict:
     eps = [d for i in range(episodes) if (d := load_episode(episode_dir(out, i), i))]
     teacher = [_steps_or_run(d) for d in eps]
     compared = [d for d in eps if d.get("greedy")]     # episodes collected with --no-greedy lack it
-    greedy = [_steps_or_run(d["greedy"]) for d in compared]
-    ratios = [_steps_or_run(d) / g for d, g in zip(compared, greedy)
-              if _steps_or_run(d) > 0 and g > 0]
-    mt, mg = _mean(teacher), _mean(greedy)
-    mc = _mean(_steps_or_run(d) for d in compared)
+    pairs = [(_steps_or_run(d), _steps_or_run(d["greedy"])) for d in compared]
+    ratios = [t / g for t, g in pairs if t > 0 and g > 0]
+    mt, mg = _mean(teacher), _mean(g for _, g in pairs)
+    mc = _mean(t for t, _ in pairs)
     data = {
         "config": cfg, "episodes": len(eps), "episodes_requested": episodes,
         "missing": [i for i in range(episodes) if not any(d["index"] == i for d in eps)],
