@@ -367,7 +367,8 @@ def handle(args: argparse.Namespace) -> int:
 
     teacher = make_llm_teacher(args)
     try:
-        planner = teacher if teacher is not None else make_planner(args.policy)
+        model = {"model_path": args.student_model} if args.student_model else {}
+        planner = teacher if teacher is not None else make_planner(args.policy, **model)
     except ValueError as e:
         raise CliError(str(e)) from None
     out = _out_dir(args.out)

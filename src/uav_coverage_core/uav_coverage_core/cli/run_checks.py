@@ -35,22 +35,20 @@ def check_out_text(text: str) -> None:
 
 def check_student(policy: str, model: Optional[str] = None) -> Optional[str]:
     """Load the student model the run would fly (``--model``, else
-    ``$UAV_COVERAGE_STUDENT_MODEL`` or models/student.onnx) and refuse a bad one now; the
-    path is then set in ``$UAV_COVERAGE_STUDENT_MODEL``, so the policy nodes of a ``--ros``
-    run load the very file checked here. Returns that path (None for other policies)."""
+    ``$UAV_COVERAGE_STUDENT_MODEL`` or models/student.onnx) and refuse a bad one now. Returns
+    its absolute path (None for other policies): the run hands it on (the planner's, or every
+    policy node's ``model_path``), so what flies is the very file checked here."""
     if policy not in ("student", "onnx"):
         if model is not None:
             raise CliError(f"--model is for --policy student (the .onnx file it flies), "
                            f"not --policy {policy}")
         return None
-    from ..planners.student import MODEL_ENV, StudentModelError, StudentPlanner
+    from ..planners.student import StudentModelError, StudentPlanner
     try:
         planner = StudentPlanner(model, watch=False)
     except StudentModelError as e:
         raise CliError(str(e)) from None
-    path = str(Path(planner.model_path).resolve())
-    os.environ[MODEL_ENV] = path
-    return path
+    return str(Path(planner.model_path).resolve())
 
 
 OFFLINE_POLICIES = {"rollout": "the rollout teacher flies the whole team ahead for every "

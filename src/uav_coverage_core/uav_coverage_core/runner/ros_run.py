@@ -54,6 +54,8 @@ def mission_of(args, flown: Path, out: Path, ids: tuple[int, ...]) -> RosMission
             from .mission import ARRIVAL_TIMEOUT_S
             extra.setdefault("sim_params", {}).update(wait_for_arrival=True,
                                                       arrival_timeout_s=ARRIVAL_TIMEOUT_S)
+    if getattr(args, "student_model", None):   # the file run_checks.check_student loaded
+        extra["policy_params"] = {"model_path": str(args.student_model)}
     if getattr(args, "chaining", None):      # run --chaining strict|waves
         extra.setdefault("sim_params", {})["chaining"] = str(args.chaining)
     return RosMission(flown, out, policy=args.policy, uav_ids=ids,
