@@ -37,7 +37,7 @@ from ..world.grid import Cell, chebyshev, footprint_slices
 from ..world.snapshot import Snapshot
 from .base import ActionValues, Planner, blocked_cells
 from .expert_lanes import make_plan
-from .expert_partition import Rect
+from .expert_partition import Rect, rect_count
 from .greedy import box_counts, nearest_distance, summed_area
 
 
@@ -172,7 +172,7 @@ class ExpertPlanner(Planner):
                     rr = tr.radius
                     x0, x1 = max(x - rr, 0), min(x + rr + 1, w)
                     y0, y1 = max(y - rr, 0), min(y + rr + 1, h)
-                    if sat[y1, x1] - sat[y0, x1] - sat[y1, x0] + sat[y0, x0] > 0:
+                    if rect_count(sat, x0, x1, y0, y1) > 0:
                         break
                 tr.ptr += 1
             ahead = tr.route[tr.ptr:tr.ptr + 8]
