@@ -85,7 +85,7 @@ Global ``(6,)`` float32 (eq. 16):
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Mapping, Optional
 
 import numpy as np
@@ -290,7 +290,7 @@ def encode_ahead(snap: Snapshot, uav_id: int, plan_steps: Optional[np.ndarray] =
     act[:, 9] = n_todo / area
     act[:, 11] = np.where(n_free > 0, n_cov / np.maximum(n_free, 1), 0.0)
     act[:, 12] = near_obstacle(flat[3], geo, rows)
-    if flat[0].any() or todo.any():
+    if todo.any():
         act[:, 13] = nearest_distance(todo, c) / g
 
     # ------------------------------------------------------------------- global
@@ -336,6 +336,4 @@ def finish(ahead: Ahead, claimed: Mapping[int, Cell]) -> Features:
     delta, n_unclaimed = perimeter_and_counts(new, geo, rows)
     act[:, 10] = n_unclaimed / float((2 * r + 1) ** 2)
     act[:, 14] = delta / (4.0 * (2 * r + 1))
-    f = ahead.features
-    return Features(f.spatial, f.agents, f.agent_mask, act, f.action_mask, f.global_ctx,
-                    f.cells, f.stay_index, f.coverage)
+    return replace(ahead.features, actions=act)

@@ -5,10 +5,10 @@ whose indices depend on r alone and are made once.
 A candidate lies within r of the ego, its footprint within 2r, and the cells just outside that
 footprint within 2r + 1: all inside the window centred on the ego, so each count is one
 product of the cropped map with a fixed 0/1 matrix instead of a summed-area table per map
-(the encoder's actions took about half the time this way). Cells are ``(x, y)``; windows are indexed
-``[y, x]`` and flattened row-major; cells outside the grid read False (the footprints are clipped to the grid).
-``tests/test_window.py`` holds every count to a brute-force count (they replaced summed-area
-tables of the whole grid per map, bit for bit).
+(the encoder's actions took about half the time this way). Cells are ``(x, y)``; windows are
+indexed ``[y, x]`` and flattened row-major; cells outside the grid read False (the footprints
+are clipped to the grid). ``tests/test_window.py`` holds every count to a brute-force count
+(they replaced summed-area tables of the whole grid per map, bit for bit).
 """
 from __future__ import annotations
 
@@ -20,8 +20,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Geometry:
-    """The matrices and gather indices of radius ``r`` into a flattened ``L x L`` window, ``L = 4r + 3``,
-    the ego at its centre ``(2r + 1, 2r + 1)``; candidate row p is the offset
+    """The matrices and gather indices of radius ``r`` into a flattened ``L x L`` window,
+    ``L = 4r + 3``, the ego at its centre ``(2r + 1, 2r + 1)``; candidate row p is the offset
     ``(p % (2r + 1) - r, p // (2r + 1) - r)`` from the ego (row-major, as ``snap.actions``).
 
     footprint: (P, A) the cells within r of each candidate (P = A = (2r + 1)^2).
@@ -123,8 +123,8 @@ def near_obstacle(flat_obstacles: np.ndarray, geo: Geometry, rows: np.ndarray) -
 def perimeter_and_counts(flat: np.ndarray, geo: Geometry, rows: np.ndarray
                          ) -> tuple[np.ndarray, np.ndarray]:
     """``(perimeter delta, True cells in the footprint)`` per candidate row of the cropped
-    mask ``flat`` (L * L + 1,) bool: how the mask's boundary length [cell edges] changes if the candidate's footprint is removed from it
-    (one product with ``geo.perimeter_matrix``)."""
+    mask ``flat`` (L * L + 1,) bool: how the mask's boundary length [cell edges] changes if
+    the candidate's footprint is removed from it (one product with ``geo.perimeter_matrix``)."""
     size = geo.size
     m = flat[:-1].reshape(size, size)
     z = np.zeros((4, size, size), dtype=np.float32)   # cells, boundary edges, h / v pairs

@@ -218,8 +218,8 @@ class StudentPlanner(Planner):
         return (session if parts is None else parts[0]), meta, key, parts
 
     def _split(self, data: bytes, session: ort.InferenceSession) -> Optional[tuple]:
-        """``(spatial session, head session, pooled name, head input names)``: the network cut at its pooled
-        spatial features (``features.onnx_split``), when both parts give the whole network's
+        """``(spatial session, head session, pooled name, head input names)``: the network cut
+        at its pooled spatial features (``features.onnx_split``), when both parts give the whole network's
         ``q`` bit for bit on probe batches (zeros, and seeded random ones at two sizes);
         None (the whole network is run) otherwise."""
         try:
