@@ -39,7 +39,7 @@ from uav_coverage_core.planners.base import ActionValues, Planner
 from uav_coverage_core.planners.expert import ExpertPlanner, step_rate
 from uav_coverage_core.planners.plan_tracker import PlanTracker
 from uav_coverage_core.planners.greedy import GreedyPlanner
-from uav_coverage_core.runner.headless import run_mission
+from uav_coverage_tools.runner.headless import run_mission
 from uav_coverage_core.scenario.table3 import TABLE3
 
 TARGET_VS_GREEDY = 0.85

@@ -1,5 +1,5 @@
 """Missions flown against the project's vehicle model in wind and GNSS noise: the script form
-of ``uav-coverage bench --suite flight`` (``uav_coverage_core.bench.flight``: the demo and 8
+of ``uav-coverage bench --suite flight`` (``uav_coverage_tools.bench.flight``: the demo and 8
 UAVs on 50x50, greedy and student, run --ros --mavlink sim --wait-for-arrival, 5 m cells, wind
 0, 2, 5, 8, 12 m/s with gusts x GNSS noise 0, 1, 2 m; steps to tau against calm air, flight
 time, position error, timeouts, lagging, drifts, cells credited that no vehicle reached,
@@ -14,7 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from uav_coverage_core.bench.flight import run_flight
+from uav_coverage_tools.bench.flight import run_flight
 
 
 def _floats(text):

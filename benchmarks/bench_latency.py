@@ -2,7 +2,7 @@
 (1 thread), in one run, on a real encoded decision at G = 35, N = 8, K = 49, and the whole
 decision (plan update, encoding, network) at G = 35, N = 8 and G = 60, N = 12 ("large").
 
-A thin wrapper of ``uav_coverage_core.bench.latency`` (also ``uav-coverage bench --suite
+A thin wrapper of ``uav_coverage_tools.bench.latency`` (also ``uav-coverage bench --suite
 latency --json``). Prints one JSON object: onnx_ms, torch_ms, speedup, encode_ms,
 plan_update_ms, plan_ms, decision_ms, replanned, large, model, model_bytes, params, grid, agents, actions, runs, targets, versions.
 
@@ -18,7 +18,7 @@ import json
 import sys
 from typing import Optional
 
-from uav_coverage_core.bench.latency import run_latency
+from uav_coverage_tools.bench.latency import run_latency
 
 
 def main(argv: Optional[list[str]] = None) -> int:

@@ -40,7 +40,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
 
     from uav_coverage_core.planners.greedy import GreedyPlanner
-    from uav_coverage_core.runner.headless import run_mission, summary
+    from uav_coverage_tools.runner.headless import run_mission, summary
     from uav_coverage_core.scenario.model import DynamicObstacles, Scenario, UavSpec
 
     dyn = DynamicObstacles(count=20, move_prob=0.5) if args.dynamic else DynamicObstacles()

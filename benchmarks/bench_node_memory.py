@@ -43,7 +43,7 @@ def pss_mb(pid: int) -> float:
 
 
 def measure(backend: str, uavs: int, folder: Path) -> dict:
-    from uav_coverage_core.runner.ros_mission import RosMission, pick_domain
+    from uav_coverage_tools.runner.ros_mission import RosMission, pick_domain
 
     side = 20
     lines = [f"name: memory-{backend}", "seed: 1", f"grid: {{width: {side}, height: {side}}}",

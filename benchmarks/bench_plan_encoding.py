@@ -88,7 +88,7 @@ def stamped_copy(model: Path, folder: Path) -> Path:
 
     from uav_coverage_core.features.encoder import FEATURE_VERSION
     from uav_coverage_core.features.onnx_io import META_FEATURE_VERSION
-    from uav_coverage_core.learning.export import set_metadata
+    from uav_coverage_tools.learning.export import set_metadata
 
     proto = onnx.load(str(model))
     set_metadata(proto, {META_FEATURE_VERSION: str(FEATURE_VERSION)})
@@ -102,7 +102,7 @@ def restamp(model: Path, out: Path, note: str) -> None:
 
     from uav_coverage_core.features.encoder import FEATURE_VERSION
     from uav_coverage_core.features.onnx_io import META_FEATURE_VERSION, META_TRAINING_DATA
-    from uav_coverage_core.learning.export import set_metadata
+    from uav_coverage_tools.learning.export import set_metadata
 
     proto = onnx.load(str(model))
     meta = {p.key: p.value for p in proto.metadata_props}
@@ -119,7 +119,7 @@ def scenario(suite: str, key):
         from uav_coverage_core.scenario.table3 import TABLE3
         row, seed = key
         return TABLE3[row].scenario(seed)
-    from uav_coverage_core.bench.general import GENERAL_SEED
+    from uav_coverage_tools.bench.general import GENERAL_SEED
     from uav_coverage_core.scenario.generator import FAMILIES, family_scenario
     family, i = key
     return family_scenario(family, GENERAL_SEED + 1000 * list(FAMILIES).index(family) + i)
@@ -141,7 +141,7 @@ def planner(method: str):
 
 
 def fly(job):
-    from uav_coverage_core.runner.headless import audit, run_mission
+    from uav_coverage_tools.runner.headless import audit, run_mission
     suite, key, encoding = job
     sc = scenario(suite, key)
     result = run_mission(sc, planner(encoding))

@@ -20,7 +20,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from uav_coverage_core.planners.expert import ExpertPlanner
-from uav_coverage_core.runner.headless import run_mission
+from uav_coverage_tools.runner.headless import run_mission
 from uav_coverage_core.scenario.table3 import TABLE3
 
 SETTINGS = ({},) + tuple({"efficiency": e, "cut_candidates": c}

@@ -25,12 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
-from uav_coverage_core.bench.general import GENERAL_SEED
+from uav_coverage_tools.bench.general import GENERAL_SEED
 from uav_coverage_core.features.batch import collate
 from uav_coverage_core.features.encoder import PLAN_NORM, encode
 from uav_coverage_core.planners.expert import ExpertPlanner
 from uav_coverage_core.planners.plan_tracker import PlanTracker
-from uav_coverage_core.runner.headless import run_mission
+from uav_coverage_tools.runner.headless import run_mission
 from uav_coverage_core.scenario.generator import FAMILIES, family_scenario
 from uav_coverage_core.scenario.table3 import TABLE3
 

@@ -55,7 +55,7 @@ def main(argv=None) -> int:
     from uav_coverage_core.planners.plan_tracker import plan_fingerprint
     from uav_coverage_core.planners.registry import make_planner
     from uav_coverage_core.planners.waves import rule_for, wait_lists, wave_index
-    from uav_coverage_core.runner.headless import run_mission
+    from uav_coverage_tools.runner.headless import run_mission
     from uav_coverage_core.scenario.model import Scenario, UavSpec
 
     stamp = Time(sec=1, nanosec=0)

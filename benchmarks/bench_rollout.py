@@ -30,8 +30,8 @@ import time
 
 import numpy as np
 
-from uav_coverage_core.bench.common import Method, TEACHER, geomean, job, run_jobs
-from uav_coverage_core.bench.general import GeneralConfig, general_scenarios, summarise
+from uav_coverage_tools.bench.common import Method, TEACHER, geomean, job, run_jobs
+from uav_coverage_tools.bench.general import GeneralConfig, general_scenarios, summarise
 from uav_coverage_core.planners.registry import PLANNERS, register
 from uav_coverage_core.planners.rollout import (DEFAULT_BUDGET, DEFAULT_HORIZON, DEFAULT_K,
                                                 DEFAULT_MIN_Q, DEFAULT_PLANS, RolloutPlanner)
@@ -112,7 +112,7 @@ def general(methods: list[Method], missions: int, workers: int, families=None) -
 def collect_estimate(teacher: str, sample: int, episodes: int = 300, jobs: int = 2) -> dict:
     """Wall time of ``sample`` episodes spread over ``episodes``, flown one at a time, scaled
     to all of them on ``jobs`` workers (no contention between the workers assumed)."""
-    from uav_coverage_core.runner.collect import CollectConfig, record_episode
+    from uav_coverage_tools.runner.collect import CollectConfig, record_episode
 
     cfg = CollectConfig(teacher=teacher)
     idx = sorted({int(i) for i in np.linspace(0, episodes - 1, sample)})

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from uav_coverage_core.bags.reader import read_mission
-from uav_coverage_core.runner.ros_mission import RosMission, mission_timeout_s
+from uav_coverage_tools.runner.ros_mission import RosMission, mission_timeout_s
 from uav_coverage_core.scenario.loader import save_scenario
 from uav_coverage_core.scenario.model import Scenario, UavSpec
 

@@ -2,7 +2,7 @@
 
 Targets (issue 2): World.apply >= 5,000 swarm steps/s (all 8 UAVs move in one step), with and
 without dynamic obstacles; greedy team decision (8 UAVs, one after another) <= 5 ms median.
-A thin wrapper of ``uav_coverage_core.bench.world_speed`` (also in ``uav-coverage bench
+A thin wrapper of ``uav_coverage_tools.bench.world_speed`` (also in ``uav-coverage bench
 --suite perf``).
 
     PYTHONPATH=src/uav_coverage_core python benchmarks/bench_world.py [--steps 2000] [--json F]
@@ -13,7 +13,7 @@ import argparse
 import json
 import sys
 
-from uav_coverage_core.bench.world_speed import (DECISION_TARGET_MS, SIDE, STEP_TARGET, UAVS,
+from uav_coverage_tools.bench.world_speed import (DECISION_TARGET_MS, SIDE, STEP_TARGET, UAVS,
                                                   bench_greedy, bench_world_steps)
 
 

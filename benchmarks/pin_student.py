@@ -13,7 +13,7 @@ import json
 import sys
 from pathlib import Path
 
-from uav_coverage_core.bench.pins import make_pins, write_pins
+from uav_coverage_tools.bench.pins import make_pins, write_pins
 
 
 def main(argv=None) -> int:

@@ -105,7 +105,7 @@ def figures(name: str, api: str, data: dict, requests: int, wall: float, ok: boo
 
 
 def cli_run(api: str, url: str, seed: int, out: Path, ros: bool) -> tuple[int, dict, str]:
-    cmd = [sys.executable, "-m", "uav_coverage_core.cli.main", "run", "--scenario",
+    cmd = [sys.executable, "-m", "uav_coverage_tools.cli.main", "run", "--scenario",
            str(SCENARIO), "--seed", str(seed), "--policy", "llm", "--llm-backend", api,
            "--llm-model", "m", "--llm-base-url", url, "--out", str(out), "--quiet"]
     if ros:
@@ -119,8 +119,8 @@ def cli_run(api: str, url: str, seed: int, out: Path, ros: bool) -> tuple[int, d
 
 
 def in_process_run(api: str, url: str, seed: int) -> dict:
-    from uav_coverage_core.runner.headless import run_mission, summary
-    from uav_coverage_core.runner.mission import load_mission_scenario
+    from uav_coverage_tools.runner.headless import run_mission, summary
+    from uav_coverage_tools.runner.mission import load_mission_scenario
     from uav_coverage_core.teacher.factory import make_teacher, teacher_report
 
     os.environ["GEMINI_API_KEY"] = KEY

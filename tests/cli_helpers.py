@@ -15,5 +15,5 @@ def run_cli(*args, env=None, cwd=None, timeout=120) -> subprocess.CompletedProce
     full = dict(os.environ, **(env or {}))
     full["PYTHONPATH"] = str(ROOT / "src" / "uav_coverage_core") + os.pathsep + full.get(
         "PYTHONPATH", "")
-    return subprocess.run([sys.executable, "-m", "uav_coverage_core.cli.main", *map(str, args)],
+    return subprocess.run([sys.executable, "-m", "uav_coverage_tools.cli.main", *map(str, args)],
                           capture_output=True, text=True, env=full, cwd=cwd, timeout=timeout)

@@ -38,7 +38,7 @@ DOMAINS = range(170, 180)
 @contextlib.contextmanager
 def ros_domain():
     """A domain id of 170..179 held by a lock file (the mission runner's ``pick_domain``)."""
-    from uav_coverage_core.runner.ros_processes import RosMissionError, pick_domain
+    from uav_coverage_tools.runner.ros_processes import RosMissionError, pick_domain
 
     try:
         domain = pick_domain({}, ids=DOMAINS)
@@ -69,7 +69,7 @@ class Mission:
         self.status_path = folder / "status.json"
 
     def start(self, name, pkg, exe, params):
-        from uav_coverage_core.runner.ros_mission import NodeProcess, node_command
+        from uav_coverage_tools.runner.ros_mission import NodeProcess, node_command
 
         proc = NodeProcess(name, node_command(pkg, exe, env=self.env, params=params),
                            self.folder / f"{name}.log").start(self.env)
@@ -97,7 +97,7 @@ class Mission:
             return None
 
     def stop(self):
-        from uav_coverage_core.runner.ros_mission import stop_processes
+        from uav_coverage_tools.runner.ros_mission import stop_processes
         stop_processes(self.procs, grace_s=5.0)
 
 

@@ -8,8 +8,8 @@ from mavlink_harness import ALT, CELL_M, HEADING, ORIGIN
 from mavlink_peer import AutopilotPeer
 from geodesy_ref import cell_latlon
 from ros_helpers import processes_mentioning
-from uav_coverage_core.runner.mavlink_args import free_udp_base
-from uav_coverage_core.runner.ros_mission import RosMission, pick_domain
+from uav_coverage_tools.runner.mavlink_args import free_udp_base
+from uav_coverage_tools.runner.ros_mission import RosMission, pick_domain
 from uav_coverage_sim.arrival import Arrivals
 
 SCENARIO = """\

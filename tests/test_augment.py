@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from uav_coverage_core.features.encoder import encode
-from uav_coverage_core.learning.augment import mirror, random_mirror
+from uav_coverage_tools.learning.augment import mirror, random_mirror
 from uav_coverage_core.planners.base import decide_team
 from uav_coverage_core.planners.greedy import GreedyPlanner
 from uav_coverage_core.scenario.model import Scenario, UavSpec
@@ -86,7 +86,7 @@ def test_random_mirror_draws_all_four_and_never_changes_the_input():
 
 
 def test_training_batches_mirror_rows_only_when_asked():
-    from uav_coverage_core.learning import dataset as ds
+    from uav_coverage_tools.learning import dataset as ds
 
     greedy = GreedyPlanner()
     rows = [(s, u, c, greedy.score(s, u, c), None) for s, u, c in _states() if s.width == 13]

@@ -18,8 +18,8 @@ from uav_coverage_core.bags import (MissionBagWriter, find_bags, iter_decisions,
 from uav_coverage_core.bags import typestore as ts
 from uav_coverage_core.planners import GreedyPlanner
 from uav_coverage_core.planners.base import ActionValues, blocked_cells, choose
-from uav_coverage_core.runner.collect import EpisodeRecorder, TimedPlanner
-from uav_coverage_core.runner.headless import run_mission
+from uav_coverage_tools.runner.collect import EpisodeRecorder, TimedPlanner
+from uav_coverage_tools.runner.headless import run_mission
 from uav_coverage_core.scenario.model import DynamicObstacles, Event, Scenario, UavSpec
 from uav_coverage_core.world.msg_codec import snapshot_from_states, snapshot_roundtrip
 from uav_coverage_core.world.world import World

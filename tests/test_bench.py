@@ -19,7 +19,7 @@ from uav_coverage_core.planners import decide_team, make_planner, planner_names
 from uav_coverage_core.planners.sweep import SweepPlanner, describe_plan
 from uav_coverage_core.planners.sweep_lanes import lane_route, missed_cells, route_steps
 from uav_coverage_core.planners.sweep_regions import connect, partition, sweep_rate
-from uav_coverage_core.runner.headless import audit, run_mission
+from uav_coverage_tools.runner.headless import audit, run_mission
 from uav_coverage_core.scenario.model import DynamicObstacles, Event, Scenario, UavSpec
 from uav_coverage_core.scenario.table3 import TABLE3
 from uav_coverage_core.world.msg_codec import snapshot_roundtrip
@@ -32,7 +32,7 @@ def cli(*args, timeout=120):
     """The CLI in a fresh interpreter, as a user runs it."""
     env = dict(os.environ)
     env["PYTHONPATH"] = str(CORE) + os.pathsep + env.get("PYTHONPATH", "")
-    return subprocess.run([sys.executable, "-m", "uav_coverage_core.cli.main", *map(str, args)],
+    return subprocess.run([sys.executable, "-m", "uav_coverage_tools.cli.main", *map(str, args)],
                           capture_output=True, text=True, env=env, timeout=timeout)
 
 
@@ -214,7 +214,7 @@ def test_bench_help_and_bad_input(tmp_path):
 
 
 def test_paper_suite_skips_a_bad_or_missing_student(tmp_path):
-    from uav_coverage_core.bench.paper import resolve_methods
+    from uav_coverage_tools.bench.paper import resolve_methods
 
     m = resolve_methods(tmp_path / "student.onnx")
     assert m.student is None and m.primary.name == "teacher" and "stand-in" in m.primary.title
@@ -299,7 +299,7 @@ def test_maps_quick_suite_flies_public_maps_and_draws_the_paths(tmp_path):
 
 
 def test_maps_suite_skips_a_student_it_cannot_fly(tmp_path):
-    from uav_coverage_core.bench.maps import MapsConfig, methods
+    from uav_coverage_tools.bench.maps import MapsConfig, methods
 
     ms, notes = methods(MapsConfig(methods=("greedy", "student"), model=tmp_path / "no.onnx"))
     assert [m.name for m in ms] == ["greedy"] and "no student model" in notes[0]

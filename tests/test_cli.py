@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from uav_coverage_core.cli.main import main
+from uav_coverage_tools.cli.main import main
 
 SCENARIO = """\
 name: cli-test
@@ -35,11 +35,11 @@ def scenario_file(tmp_path):
 
 
 def cli(*args, cwd=None):
-    """Run the CLI as a user would: a fresh interpreter, ``-m uav_coverage_core.cli.main``."""
+    """Run the CLI as a user would: a fresh interpreter, ``-m uav_coverage_tools.cli.main``."""
     env = dict(os.environ)
     core = str(Path(__file__).resolve().parents[1] / "src" / "uav_coverage_core")
     env["PYTHONPATH"] = core + os.pathsep + env.get("PYTHONPATH", "")
-    return subprocess.run([sys.executable, "-m", "uav_coverage_core.cli.main", *map(str, args)],
+    return subprocess.run([sys.executable, "-m", "uav_coverage_tools.cli.main", *map(str, args)],
                           capture_output=True, text=True, env=env, cwd=cwd, timeout=120)
 
 
@@ -112,7 +112,7 @@ def test_bad_flags_exit_2(scenario_file, tmp_path):
 
 def test_ros_flag_without_runtime_is_a_clear_error(scenario_file, tmp_path, monkeypatch, capsys):
     # hide the ROS mission runner, whether or not this build has one
-    monkeypatch.setitem(sys.modules, "uav_coverage_core.runner.ros_mission", None)
+    monkeypatch.setitem(sys.modules, "uav_coverage_tools.runner.ros_mission", None)
     rc = main(["run", "--scenario", str(scenario_file), "--out", str(tmp_path), "--ros"])
     assert rc == 2
     err = capsys.readouterr().err

@@ -11,11 +11,11 @@ import pytest
 
 from ros_helpers import sigint_as_in_a_terminal
 from uav_coverage_core.bags import iter_decisions, read_mission
-from uav_coverage_core.cli.main import main
+from uav_coverage_tools.cli.main import main
 from uav_coverage_core.planners import GreedyPlanner
-from uav_coverage_core.runner.collect import (CollectConfig, collect, episode_dir,
+from uav_coverage_tools.runner.collect import (CollectConfig, collect, episode_dir,
                                               episode_scenario)
-from uav_coverage_core.runner.headless import run_mission
+from uav_coverage_tools.runner.headless import run_mission
 
 CORE = Path(__file__).resolve().parents[1] / "src" / "uav_coverage_core"
 # tiny, but with dynamic obstacles, failures and joins in the mix
@@ -74,7 +74,7 @@ def test_collect_writes_bags_summary_and_resumes(tmp_path, capsys):
 def test_no_greedy_reports_no_comparison(tmp_path):
     """``--no-greedy``: the greedy planner is not flown, so the summary compares nothing
     (it once reported the teacher's own steps as greedy's, a ratio of 1.000)."""
-    from uav_coverage_core.runner.collect import report
+    from uav_coverage_tools.runner.collect import report
     cfg = CollectConfig(**{**TINY, "teacher": "expert"}, compare_greedy=False)
     data = collect(tmp_path / "ng", cfg, 2, jobs=1, progress=False)
     assert data["teacher_steps_mean"] > 0 and data["greedy_compared"] == 0
@@ -89,7 +89,7 @@ def test_ctrl_c_then_resume(tmp_path):
     collection again: finished episodes stay as they are, the others are flown."""
     out = tmp_path / "int"
     env = dict(os.environ, PYTHONPATH=str(CORE) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    proc = subprocess.Popen([sys.executable, "-m", "uav_coverage_core.cli.main", "collect",
+    proc = subprocess.Popen([sys.executable, "-m", "uav_coverage_tools.cli.main", "collect",
                              "--teacher", "greedy", "--episodes", "60", "--jobs", "2",
                              "--sides", "20", "--out", str(out), "--quiet"],
                             env=env, start_new_session=True, stdout=subprocess.PIPE,
@@ -148,7 +148,7 @@ def test_shares_and_scenarios_are_deterministic():
 
 def cli(*args):
     env = dict(os.environ, PYTHONPATH=str(CORE) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    return subprocess.run([sys.executable, "-m", "uav_coverage_core.cli.main", *map(str, args)],
+    return subprocess.run([sys.executable, "-m", "uav_coverage_tools.cli.main", *map(str, args)],
                           capture_output=True, text=True, env=env, timeout=120)
 
 

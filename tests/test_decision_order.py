@@ -22,7 +22,7 @@ import pytest
 from uav_coverage_core.planners import waves
 from uav_coverage_core.planners.base import decide_team
 from uav_coverage_core.planners.greedy import GreedyPlanner
-from uav_coverage_core.runner import headless
+from uav_coverage_tools.runner import headless
 from uav_coverage_core.scenario.generator import random_scenario
 from uav_coverage_core.scenario.loader import ScenarioError, load_scenario, save_scenario, \
     scenario_from_dict

@@ -7,7 +7,7 @@ from uav_coverage_core.planners.base import blocked_cells, decide_team
 from uav_coverage_core.planners.expert import ExpertPlanner
 from uav_coverage_core.planners.expert_lanes import Rect, leaf_route, make_plan, simulate
 from uav_coverage_core.planners.greedy import GreedyPlanner
-from uav_coverage_core.runner.headless import audit, run_mission
+from uav_coverage_tools.runner.headless import audit, run_mission
 from uav_coverage_core.scenario.model import DynamicObstacles, Event, Scenario, UavSpec
 from uav_coverage_core.scenario.table3 import TABLE3
 from uav_coverage_core.world.grid import chebyshev, footprint_slices

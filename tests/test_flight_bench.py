@@ -6,7 +6,7 @@ import json
 import pytest
 
 from cli_helpers import run_cli
-from uav_coverage_core.bench.flight import (COLUMNS, conditions, ended, landed_lines,
+from uav_coverage_tools.bench.flight import (COLUMNS, conditions, ended, landed_lines,
                                             outside_fence_m, row, run_tracks, vehicle_ends)
 
 

@@ -17,9 +17,9 @@ from mavlink_harness import ALT, CELL_M, ORIGIN
 from mavlink_peer import AutopilotPeer
 from ros_helpers import processes_mentioning
 from uav_coverage_core.bags.reader import read_mission
-from uav_coverage_core.runner.mavlink_args import free_udp_base
-from uav_coverage_core.runner.ros_mission import RosMission, pick_domain
-from uav_coverage_core.runner.ros_summary import add_flight, summary_from_bag
+from uav_coverage_tools.runner.mavlink_args import free_udp_base
+from uav_coverage_tools.runner.ros_mission import RosMission, pick_domain
+from uav_coverage_tools.runner.ros_summary import add_flight, summary_from_bag
 from uav_coverage_core.scenario.loader import load_scenario
 from uav_coverage_core.world.grid import footprint_slices
 

@@ -10,8 +10,8 @@ import subprocess
 import sys
 
 from ros_helpers import processes_mentioning
-from uav_coverage_core.bench.flight import outside_fence_m, run_tracks, vehicle_ends
-from uav_coverage_core.runner.ros_mission import pick_domain
+from uav_coverage_tools.bench.flight import outside_fence_m, run_tracks, vehicle_ends
+from uav_coverage_tools.runner.ros_mission import pick_domain
 
 SCENARIO = """\
 name: windy
@@ -33,7 +33,7 @@ def test_a_mission_in_5_mps_wind_with_gusts_and_gnss_noise_flies_to_tau(tmp_path
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain.id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     sim = ["sim_wind=0,5", "sim_gust=1", "sim_gps_noise=2"]
     try:
-        r = subprocess.run([sys.executable, "-m", "uav_coverage_core.cli.main", "run", "--ros",
+        r = subprocess.run([sys.executable, "-m", "uav_coverage_tools.cli.main", "run", "--ros",
                             "--scenario", str(sc), "--out", str(out), "--quiet", "--policy",
                             "greedy", "--mavlink", "sim", "--wait-for-arrival",
                             "--mavlink-linger", "1",

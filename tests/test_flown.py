@@ -106,8 +106,8 @@ def test_summary_gets_the_flight_and_paths_png_draws_commanded_and_flown(tmp_pat
 
     import matplotlib.image as mpimg
 
-    from uav_coverage_core.runner.headless import write_outputs
-    from uav_coverage_core.runner.ros_summary import add_flight
+    from uav_coverage_tools.runner.headless import write_outputs
+    from uav_coverage_tools.runner.ros_summary import add_flight
 
     w = _world()
     f = Follower(w, 5.0)
@@ -167,7 +167,7 @@ def test_deciders_plan_with_the_separation_rule_they_are_given():
 
 
 def test_the_ros_runner_hands_the_deciders_the_simulators_separation(tmp_path):
-    from uav_coverage_core.runner.ros_mission import RosMission
+    from uav_coverage_tools.runner.ros_mission import RosMission
 
     sc = tmp_path / "sep.yaml"
     sc.write_text("name: sep\nseed: 1\ngrid: {width: 6, height: 6}\nthreshold: 0.9\n"

@@ -8,15 +8,15 @@ import json
 import numpy as np
 import torch
 
-from uav_coverage_core.bench.common import repo_root
-from uav_coverage_core.cli.main import main
+from uav_coverage_tools.bench.common import repo_root
+from uav_coverage_tools.cli.main import main
 from uav_coverage_core.features.batch import collate
 from uav_coverage_core.features.encoder import encode
-from uav_coverage_core.learning.from_onnx import load_onnx_student, onnx_state
-from uav_coverage_core.learning.model import batch_tensors
+from uav_coverage_tools.learning.from_onnx import load_onnx_student, onnx_state
+from uav_coverage_tools.learning.model import batch_tensors
 from uav_coverage_core.planners.plan_tracker import PlanTracker
 from uav_coverage_core.planners.student import StudentPlanner
-from uav_coverage_core.runner.collect import CollectConfig, collect
+from uav_coverage_tools.runner.collect import CollectConfig, collect
 from uav_coverage_core.scenario.table3 import TABLE3
 from uav_coverage_core.world.msg_codec import snapshot_roundtrip
 from uav_coverage_core.world.world import World

@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from uav_coverage_core.bench.general import GENERAL_SEED, GeneralConfig, general_scenarios
+from uav_coverage_tools.bench.general import GENERAL_SEED, GeneralConfig, general_scenarios
 from uav_coverage_core.scenario.generator import FAMILIES, _reach, family_scenario
 from uav_coverage_core.world.world import World
 
@@ -65,7 +65,7 @@ def test_suite_missions_are_fixed_and_outside_the_collectors_seeds():
 def test_general_suite_cli_writes_per_family_figures(tmp_path):
     out = tmp_path / "general"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    proc = subprocess.run([sys.executable, "-m", "uav_coverage_core.cli.main", "bench",
+    proc = subprocess.run([sys.executable, "-m", "uav_coverage_tools.cli.main", "bench",
                            "--suite", "general", "--missions", "1", "--quiet", "--out",
                            str(out)], capture_output=True, text=True, timeout=600, env=env)
     assert proc.returncode == 0, proc.stderr[-2000:]

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from uav_coverage_core.planners import GreedyPlanner, RandomPlanner
-from uav_coverage_core.runner.headless import audit, run_mission, summary, write_outputs
+from uav_coverage_tools.runner.headless import audit, run_mission, summary, write_outputs
 from uav_coverage_core.scenario.model import DynamicObstacles, Event, Scenario, UavSpec
 from uav_coverage_core.scenario.table3 import TABLE3
 from uav_coverage_core.world.grid import chebyshev

@@ -12,7 +12,7 @@ import pytest
 import yaml
 from cli_helpers import ROOT, run_cli as cli
 
-from uav_coverage_core.runner.ros_guard import LOCK_NAME, OutLock
+from uav_coverage_tools.runner.ros_guard import LOCK_NAME, OutLock
 
 SCENARIO = {"name": "hostile", "seed": 1, "grid": {"width": 10, "height": 8}, "max_steps": 60,
             "uavs": [{"id": 0, "radius": 1, "start": [0, 0]},
@@ -74,7 +74,7 @@ def test_two_headless_runs_into_one_folder_the_second_is_refused(tmp_path):
                PYTHONPATH=str(ROOT / "src" / "uav_coverage_core"))
     with FakeLLMServer("openai", behave=lambda _text: Hang(0.5)) as server:
         first = subprocess.Popen(
-            [sys.executable, "-m", "uav_coverage_core.cli.main", "run", "--scenario", str(sc),
+            [sys.executable, "-m", "uav_coverage_tools.cli.main", "run", "--scenario", str(sc),
              "--policy", "llm", "--llm-backend", "openai", "--llm-model", "m",
              "--llm-base-url", server.url, "--out", str(out), "--quiet"], env=env,
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -180,7 +180,7 @@ def test_collect_jobs_below_one_is_one_line_without_usage(tmp_path, jobs):
 
 
 def test_a_coverage_just_below_tau_does_not_read_as_tau():
-    from uav_coverage_core.runner.mission import below, report_line
+    from uav_coverage_tools.runner.mission import below, report_line
 
     data = {"policy": "p", "scenario": "s", "seed": 0, "uavs": 1, "reached": False,
             "threshold": 0.99, "steps_run": 300, "final_coverage": 0.98999,
@@ -203,7 +203,7 @@ def test_no_shipped_model_names_a_folder_of_the_machine_that_trained_it():
 
 
 def test_export_writes_the_data_folder_by_name(tmp_path):
-    from uav_coverage_core.learning.export import portable_summary
+    from uav_coverage_tools.learning.export import portable_summary
 
     got = portable_summary({"data": str(tmp_path / "runs" / "expert"), "run": "runs/x",
                             "rows": 3})

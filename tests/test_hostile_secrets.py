@@ -13,7 +13,7 @@ import pytest
 from cli_helpers import run_cli as cli
 from test_teacher_servers import FakeLLMServer
 
-from uav_coverage_core.runner.ros_processes import pick_domain
+from uav_coverage_tools.runner.ros_processes import pick_domain
 
 USER, PASSWORD, TOKEN = "canary-user-5e1f", "canary-pass-9b7d", "canary-token-c3a0"
 SECRETS = (USER, PASSWORD, TOKEN)

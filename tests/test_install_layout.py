@@ -21,7 +21,9 @@ INSTALL = ROOT / "install"
 VENV = ROOT / ".venv"
 
 PYTHON_PACKAGES = {
-    "uav_coverage_core": ["uav-coverage"],
+    "uav_coverage_core": [],
+    "uav_coverage_tools": ["uav-coverage"],
+    "uav_coverage_bringup": [],
     "uav_coverage_ros": [],
     "uav_coverage_sim": ["sim_node", "recorder_node"],
     "uav_policy_node": ["policy_node"],
@@ -57,14 +59,20 @@ def test_ament_index_marker_and_manifest(pkg):
 
 
 NODE_PACKAGES = [pkg for pkg, exes in PYTHON_PACKAGES.items()
-                 if pkg not in ("uav_coverage_core", "uav_coverage_ros")]
+                 if pkg not in ("uav_coverage_core", "uav_coverage_tools", "uav_coverage_ros",
+                                "uav_coverage_bringup")]
 
 
 @pytest.mark.parametrize("pkg", PYTHON_PACKAGES)
 def test_python_package_share_folders_and_setup_cfg(pkg):
-    if pkg in NODE_PACKAGES or pkg == "uav_coverage_core":
-        for folder in ("launch", "config"):
-            assert (INSTALL / pkg / "share" / pkg / folder).is_dir(), f"share/{pkg}/{folder}"
+    if pkg == "uav_coverage_bringup":   # the launch files, params, scenarios and maps
+        share = INSTALL / pkg / "share" / pkg
+        assert (share / "launch" / "swarm.launch.py").is_file()
+        for name in ("sim", "policy", "recorder", "teacher", "bridge"):
+            assert workspace.params_file(name, workspace.workspace_env(ROOT)) == \
+                share / "params" / f"{name}.yaml"
+        assert (share / "scenarios" / "demo.yaml").is_file()
+        assert (share / "maps" / "movingai" / "room-32-32-4.map").is_file()
     cfg = configparser.ConfigParser()
     cfg.read(ROOT / "src" / pkg / "setup.cfg")
     assert cfg.get("develop", "script_dir") == f"$base/lib/{pkg}"
@@ -97,8 +105,8 @@ def test_msgs_package_declares_interface_group():
 
 def test_venv_console_script():
     script = VENV / "bin" / "uav-coverage"
-    assert script.is_file() and os.access(script, os.X_OK), "make setup installs the core -e"
-    assert "uav_coverage_core.cli.main" in script.read_text()
+    assert script.is_file() and os.access(script, os.X_OK), "make setup installs the tools -e"
+    assert "uav_coverage_tools.cli.main" in script.read_text()
 
 
 def test_workspace_root_found_from_a_subfolder(monkeypatch):
@@ -113,8 +121,9 @@ def test_installed_packages_dependencies_first():
     order = workspace.installed_packages(ROOT)
     assert sorted(order) == sorted(ALL_PACKAGES)
     for pkg in PYTHON_PACKAGES:
-        if pkg != "uav_coverage_core":
+        if pkg not in ("uav_coverage_core", "uav_coverage_tools"):
             assert order.index("uav_coverage_msgs") < order.index(pkg)
+        if pkg != "uav_coverage_core":
             assert order.index("uav_coverage_core") < order.index(pkg)
     for pkg in NODE_PACKAGES:
         assert order.index("uav_coverage_ros") < order.index(pkg)

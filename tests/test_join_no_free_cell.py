@@ -11,8 +11,8 @@ import sys
 import pytest
 
 from uav_coverage_core.planners.greedy import GreedyPlanner
-from uav_coverage_core.runner.headless import run_mission, summary
-from uav_coverage_core.runner.ros_processes import pick_domain
+from uav_coverage_tools.runner.headless import run_mission, summary
+from uav_coverage_tools.runner.ros_processes import pick_domain
 from uav_coverage_core.scenario.loader import scenario_from_dict
 from uav_coverage_core.world.world import World
 
@@ -70,7 +70,7 @@ def fly_ros(tmp_path, data: dict):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain.id),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     try:
-        proc = subprocess.run([sys.executable, "-m", "uav_coverage_core.cli.main", "run",
+        proc = subprocess.run([sys.executable, "-m", "uav_coverage_tools.cli.main", "run",
                                "--ros", "--scenario", str(scenario), "--policy", "greedy",
                                "--out", str(out), "--quiet"], env=env, capture_output=True,
                               text=True, timeout=200)

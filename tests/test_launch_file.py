@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-LAUNCH = ROOT / "src" / "uav_coverage_sim" / "launch" / "swarm.launch.py"
+LAUNCH = ROOT / "src" / "uav_coverage_bringup" / "launch" / "swarm.launch.py"
 
 
 class Recorded:

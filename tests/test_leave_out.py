@@ -12,16 +12,16 @@ from pathlib import Path
 
 import pytest
 
-from uav_coverage_core.bench import leave_out as lo
-from uav_coverage_core.bench.paper import LEAVE_OUT_COUNTS, resolve_methods
-from uav_coverage_core.bench.paper_report import leave_out_section
-from uav_coverage_core.cli.main import build_parser
-from uav_coverage_core.cli.cmd_train import build_args
-from uav_coverage_core.learning import dataset as ds
-from uav_coverage_core.learning.config import TrainArgs
-from uav_coverage_core.learning.dagger import rollout_scenarios
-from uav_coverage_core.learning.leave_out import drop_excluded, starting_uavs
-from uav_coverage_core.runner.collect import CollectConfig, collect
+from uav_coverage_tools.bench import leave_out as lo
+from uav_coverage_tools.bench.paper import LEAVE_OUT_COUNTS, resolve_methods
+from uav_coverage_tools.bench.paper_report import leave_out_section
+from uav_coverage_tools.cli.main import build_parser
+from uav_coverage_tools.cli.cmd_train import build_args
+from uav_coverage_tools.learning import dataset as ds
+from uav_coverage_tools.learning.config import TrainArgs
+from uav_coverage_tools.learning.dagger import rollout_scenarios
+from uav_coverage_tools.learning.leave_out import drop_excluded, starting_uavs
+from uav_coverage_tools.runner.collect import CollectConfig, collect
 
 TEAMS = [3, 3, 1, 1, 2]          # the starting team of each episode of the fixture
 
@@ -51,7 +51,7 @@ def _args(data_dir, out, **kw) -> TrainArgs:
 # --------------------------------------------------------------- the training filter
 def test_episodes_starting_with_an_excluded_team_are_dropped_before_the_split(data_dir,
                                                                               tmp_path):
-    from uav_coverage_core.learning.train import train
+    from uav_coverage_tools.learning.train import train
 
     teams = _teams(data_dir)
     assert sorted(teams.values()) == sorted(TEAMS)
@@ -105,7 +105,7 @@ def test_dagger_rollouts_redraw_excluded_teams():
 @pytest.mark.timeout(240)
 def test_suite_trains_exports_resumes_and_reports_leave_out_students(data_dir, tmp_path,
                                                                      monkeypatch):
-    from uav_coverage_core.learning.train import train
+    from uav_coverage_tools.learning.train import train
     from uav_coverage_core.planners.student import StudentPlanner
 
     runs, models = tmp_path / "out" / lo.RUNS_DIR, tmp_path / "models"
@@ -161,7 +161,7 @@ def test_suite_trains_exports_resumes_and_reports_leave_out_students(data_dir, t
 
 
 def test_suite_options_are_checked(tmp_path):
-    from uav_coverage_core.cli.main import main
+    from uav_coverage_tools.cli.main import main
 
     assert main(["bench", "--suite", "paper", "--out", str(tmp_path / "o"),
                  "--train-leave-out", str(tmp_path / "none")]) == 2

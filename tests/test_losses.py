@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from uav_coverage_core.features.onnx_io import MASKED_Q
-from uav_coverage_core.learning.losses import LossConfig, student_loss
+from uav_coverage_tools.learning.losses import LossConfig, student_loss
 
 
 def hand_batch():

@@ -13,7 +13,7 @@ from pymavlink.dialects.v20 import ardupilotmega as M
 
 from geodesy_ref import cell_latlon, cell_offset, distance_m
 from mavlink_peer import sphere_destination
-from uav_coverage_core.runner.mavlink_args import MavlinkArgsError, bridge_commands, connections
+from uav_coverage_tools.runner.mavlink_args import MavlinkArgsError, bridge_commands, connections
 from uav_mavlink_bridge.config import BridgeConfig, ConfigError
 from uav_mavlink_bridge.geo import Geofence, GridFrame, metres_per_degree
 from uav_mavlink_bridge.link import ConnectionStringError, parse_connection

@@ -29,9 +29,9 @@ from rclpy.qos import (DurabilityPolicy, QoSProfile, ReliabilityPolicy,  # noqa:
 from std_msgs.msg import Bool, Int32  # noqa: E402
 from uav_coverage_msgs.msg import AgentStates  # noqa: E402
 
-from uav_coverage_core.runner.mavlink_args import bridge_commands  # noqa: E402
-from uav_coverage_core.runner.ros_mission import RosMission  # noqa: E402
-from uav_coverage_core.runner.ros_processes import (Domain, NodeProcess,  # noqa: E402
+from uav_coverage_tools.runner.mavlink_args import bridge_commands  # noqa: E402
+from uav_coverage_tools.runner.ros_mission import RosMission  # noqa: E402
+from uav_coverage_tools.runner.ros_processes import (Domain, NodeProcess,  # noqa: E402
                                                     stop_processes)
 from uav_coverage_core.workspace import workspace_env  # noqa: E402
 

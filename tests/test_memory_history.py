@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from uav_coverage_core.planners.greedy import GreedyPlanner
-from uav_coverage_core.runner.headless import audit, run_mission
+from uav_coverage_tools.runner.headless import audit, run_mission
 from uav_coverage_core.scenario.model import DynamicObstacles, Scenario, UavSpec
 from uav_coverage_core.world.compact import CompactMask, compact_masks
 

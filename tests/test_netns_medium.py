@@ -10,9 +10,9 @@ import textwrap
 
 import pytest
 
-from uav_coverage_core.hosts.faults import FaultError, parse_faults
-from uav_coverage_core.hosts.link import Link, LinkError, parse_link
-from uav_coverage_core.hosts.netns import Hosts, leftovers, namespaces_unavailable
+from uav_coverage_tools.hosts.faults import FaultError, parse_faults
+from uav_coverage_tools.hosts.link import Link, LinkError, parse_link
+from uav_coverage_tools.hosts.netns import Hosts, leftovers, namespaces_unavailable
 
 WHY = namespaces_unavailable()
 needs_netns = pytest.mark.skipif(WHY is not None,
@@ -124,7 +124,7 @@ def test_without_root_the_run_stops_at_start_with_one_line(tmp_path):
     sc.write_text("name: s\nseed: 1\ngrid: {width: 6, height: 6}\nthreshold: 0.9\n"
                   "max_steps: 5\nuavs:\n  - {id: 0, radius: 1, start: [0, 0]}\n")
     code = ("import os, sys; os.geteuid = lambda: 1000; "
-            "from uav_coverage_core.cli.main import main; sys.exit(main(sys.argv[1:]))")
+            "from uav_coverage_tools.cli.main import main; sys.exit(main(sys.argv[1:]))")
     p = subprocess.run([sys.executable, "-c", code, "run", "--ros", "--hosts", "netns",
                         "--scenario", str(sc), "--out", str(tmp_path / "out")],
                        capture_output=True, text=True, timeout=60, env=dict(os.environ))
@@ -136,7 +136,7 @@ def test_without_root_the_run_stops_at_start_with_one_line(tmp_path):
 
 def test_bench_swarm_without_root_stops_with_one_line(tmp_path):
     code = ("import os, sys; os.geteuid = lambda: 1000; "
-            "from uav_coverage_core.cli.main import main; sys.exit(main(sys.argv[1:]))")
+            "from uav_coverage_tools.cli.main import main; sys.exit(main(sys.argv[1:]))")
     p = subprocess.run([sys.executable, "-c", code, "bench", "--suite", "swarm", "--quick",
                         "--out", str(tmp_path / "b")], capture_output=True, text=True,
                        timeout=60)
@@ -147,7 +147,7 @@ def test_bench_swarm_without_root_stops_with_one_line(tmp_path):
 
 def test_swarm_table_and_picture_from_rows(tmp_path):
     """The suite's table names every column and says why a row failed; the PNG is written."""
-    from uav_coverage_core.bench.swarm import plot_rounds, report_table
+    from uav_coverage_tools.bench.swarm import plot_rounds, report_table
 
     row = {"drones": 8, "link": "20±5ms", "chaining": "strict", "discovery": "simple",
            "dds": "defaults", "median_ms": 320.0, "p95_ms": 390.0, "missing_rounds": 0,

@@ -17,8 +17,8 @@ import pytest
 
 from ros_helpers import bag_messages, processes_mentioning, sigint_as_in_a_terminal
 from uav_coverage_core.bags.reader import read_mission
-from uav_coverage_core.hosts.netns import leftovers, namespaces_unavailable
-from uav_coverage_core.runner.ros_mission import pick_domain
+from uav_coverage_tools.hosts.netns import leftovers, namespaces_unavailable
+from uav_coverage_tools.runner.ros_mission import pick_domain
 
 WHY = namespaces_unavailable()
 pytestmark = pytest.mark.skipif(WHY is not None,
@@ -42,7 +42,7 @@ def scenario(folder, side=14, max_steps=120, name="netns-four"):
 
 
 def command(sc, out, *extra, hosts=True, policy="greedy"):
-    cmd = [sys.executable, "-m", "uav_coverage_core.cli.main", "run", "--ros", "--scenario",
+    cmd = [sys.executable, "-m", "uav_coverage_tools.cli.main", "run", "--ros", "--scenario",
            str(sc), "--policy", policy, "--out", str(out), "--quiet"]
     return cmd + (["--hosts", "netns"] if hosts else []) + list(extra)
 
@@ -194,7 +194,7 @@ def test_a_discovery_server_on_the_ground_flies_the_headless_mission(tmp_path):
     finds no peer, and the mission would not start). The mission is the headless one, the
     recorder (a super client) has every intent, and the server is gone at the end."""
     from uav_coverage_core.planners.greedy import GreedyPlanner
-    from uav_coverage_core.runner.headless import run_mission, summary
+    from uav_coverage_tools.runner.headless import run_mission, summary
     from uav_coverage_core.scenario.loader import load_scenario
 
     sc = scenario(tmp_path, max_steps=60)

@@ -24,9 +24,9 @@ from uav_coverage_core.features import FEATURE_VERSION, collate, encode
 from uav_coverage_core.features.onnx_io import (INPUT_NAMES, META_FEATURE_VERSION,
                                                 META_MODEL_CONFIG, META_TRAINING_DATA,
                                                 ONNX_INPUTS, ONNX_OUTPUTS)
-from uav_coverage_core.learning.export import (example_inputs, export_onnx, read_metadata,
+from uav_coverage_tools.learning.export import (example_inputs, export_onnx, read_metadata,
                                                set_metadata, torch_reference)
-from uav_coverage_core.learning.model import ModelConfig, StudentNet
+from uav_coverage_tools.learning.model import ModelConfig, StudentNet
 from uav_coverage_core.planners.base import decide_team
 from uav_coverage_core.planners.plan_tracker import PlanTracker
 from uav_coverage_core.planners.student import (MODEL_ENV, StudentModelError, StudentPlanner,

@@ -10,7 +10,7 @@ import onnxruntime as ort
 import pytest
 from onnx import TensorProto, helper
 
-from uav_coverage_core.bench.common import repo_root
+from uav_coverage_tools.bench.common import repo_root
 from uav_coverage_core.features.encoder import encode
 from uav_coverage_core.features.onnx_io import INPUT_NAMES
 from uav_coverage_core.features.onnx_split import _fields, split_spatial

@@ -14,13 +14,13 @@ from uav_coverage_core.bags.reader import read_mission
 from uav_coverage_core.bags.writer import MissionBagWriter
 from uav_coverage_core.features.encoder import ACTION_NAMES, encode
 from uav_coverage_core.features.onnx_io import INPUT_NAMES
-from uav_coverage_core.learning import dataset as ds
+from uav_coverage_tools.learning import dataset as ds
 from uav_coverage_core.planners.base import Planner, decide_team
 from uav_coverage_core.planners.greedy import GreedyPlanner
 from uav_coverage_core.planners.plan_tracker import PlanTracker
 from uav_coverage_core.planners.student import StudentPlanner
-from uav_coverage_core.runner.collect import EpisodeRecorder, TimedPlanner
-from uav_coverage_core.runner.headless import run_mission
+from uav_coverage_tools.runner.collect import EpisodeRecorder, TimedPlanner
+from uav_coverage_tools.runner.headless import run_mission
 from uav_coverage_core.scenario.model import Scenario, UavSpec
 from uav_coverage_core.world.msg_codec import snapshot_roundtrip
 from uav_coverage_core.world.world import World

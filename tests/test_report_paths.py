@@ -3,7 +3,7 @@ relative to it, others appear by name alone (the generator, and the committed re
 import re
 from pathlib import Path
 
-from uav_coverage_core.bench.paper_report import leave_out_section, shown_path
+from uav_coverage_tools.bench.paper_report import leave_out_section, shown_path
 
 ROOT = Path(__file__).resolve().parents[1]
 ABSOLUTE = re.compile(r"(?<![\w.~])/(?:work|root|home|tmp|opt|var|Users|mnt)/")

@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 
 from uav_coverage_core.bags import iter_decisions, read_mission
-from uav_coverage_core.cli.errors import CliError
-from uav_coverage_core.cli.run_checks import check_ros_policy
+from uav_coverage_tools.cli.errors import CliError
+from uav_coverage_tools.cli.run_checks import check_ros_policy
 from uav_coverage_core.planners.base import blocked_cells, choose
 from uav_coverage_core.planners.expert import ExpertPlanner
 from uav_coverage_core.planners.registry import make_planner, planner_names
 from uav_coverage_core.planners.rollout import RolloutPlanner, scenario_threshold
-from uav_coverage_core.runner.collect import CollectConfig, collect, episode_dir
-from uav_coverage_core.runner.headless import audit, run_mission
+from uav_coverage_tools.runner.collect import CollectConfig, collect, episode_dir
+from uav_coverage_tools.runner.headless import audit, run_mission
 from uav_coverage_core.scenario.model import Scenario, UavSpec
 from uav_coverage_core.scenario.table3 import TABLE3
 from uav_coverage_core.world.msg_codec import snapshot_roundtrip

@@ -13,8 +13,8 @@ import time
 import pytest
 
 from uav_coverage_core.bags.reader import read_mission
-from uav_coverage_core.runner.ros_mission import RosMission, pick_domain
-from uav_coverage_core.runner.ros_summary import summary_from_bag
+from uav_coverage_tools.runner.ros_mission import RosMission, pick_domain
+from uav_coverage_tools.runner.ros_summary import summary_from_bag
 from uav_coverage_core.scenario.loader import load_scenario
 
 TEST_DOMAINS = range(215, 230)

@@ -1,5 +1,5 @@
 """The ROS runtime's plain logic, without processes: the simulator's lockstep round
-(uav_coverage_sim.lockstep), a policy node's intent chaining (uav_coverage_core.planners.chain),
+(uav_coverage_core.world.lockstep), a policy node's intent chaining (uav_coverage_core.planners.chain),
 the raw Intent reader (uav_coverage_ros.intent_cdr) against rclpy's own serialization, and the
 mission runner's command lines."""
 from types import SimpleNamespace
@@ -14,7 +14,7 @@ from uav_coverage_core.world.msg_codec import snapshot_roundtrip, states_fields
 from uav_coverage_core.world.reasons import REASON_CODES
 from uav_coverage_core.world.world import World
 from uav_coverage_ros.intent_cdr import read_intent
-from uav_coverage_sim.lockstep import Round, apply_fail, apply_join
+from uav_coverage_core.world.lockstep import Round, apply_fail, apply_join
 
 
 def world3():
@@ -275,6 +275,6 @@ def test_read_intent_matches_rclpy_serialization():
 def test_ros_values_read_back_as_yaml():
     import yaml
 
-    from uav_coverage_core.runner.ros_mission import ros_value
+    from uav_coverage_tools.runner.ros_mission import ros_value
     for v in (True, False, 3, 1.0, 0.25, "/tmp/a b.yaml", [1, 2]):
         assert yaml.safe_load(ros_value(v)) == v

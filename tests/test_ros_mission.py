@@ -15,8 +15,8 @@ from ros_helpers import processes_mentioning, sigint_as_in_a_terminal
 from uav_coverage_core.bags.reader import read_mission
 from uav_coverage_core.planners.greedy import GreedyPlanner
 from uav_coverage_core.planners.registry import make_planner
-from uav_coverage_core.runner.headless import run_mission, summary
-from uav_coverage_core.runner.ros_mission import pick_domain
+from uav_coverage_tools.runner.headless import run_mission, summary
+from uav_coverage_tools.runner.ros_mission import pick_domain
 from uav_coverage_core.scenario.loader import load_scenario
 
 TEST_DOMAINS = range(200, 215)
@@ -52,7 +52,7 @@ def fly_ros(folder, policy: str, *extra: str):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain.id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     t0 = time.monotonic()
     try:
-        proc = subprocess.run([sys.executable, "-m", "uav_coverage_core.cli.main", "run", "--ros",
+        proc = subprocess.run([sys.executable, "-m", "uav_coverage_tools.cli.main", "run", "--ros",
                                "--scenario", str(scenario), "--policy", policy, "--out",
                                str(out), "--quiet", *extra], env=env, capture_output=True, text=True,
                               timeout=150)
@@ -173,7 +173,7 @@ def test_ctrl_c_stops_every_node_and_closes_the_bag(tmp_path):
     domain = pick_domain({}, ids=TEST_DOMAINS)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain.id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     try:
-        proc = subprocess.Popen([sys.executable, "-m", "uav_coverage_core.cli.main", "run",
+        proc = subprocess.Popen([sys.executable, "-m", "uav_coverage_tools.cli.main", "run",
                                  "--ros", "--scenario", str(scenario), "--out", str(out),
                                  "--quiet"], env=env, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True,

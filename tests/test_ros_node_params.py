@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from test_student_checks import broken_student
-from uav_coverage_core.runner.ros_mission import (NodeProcess, RosMission, RosMissionError,
+from uav_coverage_tools.runner.ros_mission import (NodeProcess, RosMission, RosMissionError,
                                                    node_command, pick_domain)
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-from uav_coverage_core.runner.ros_mission import NodeProcess, RosMission, node_command, pick_domain
+from uav_coverage_tools.runner.ros_mission import NodeProcess, RosMission, node_command, pick_domain
 from uav_coverage_core.workspace import workspace_env
 
 TEST_DOMAINS = range(230, 233)
@@ -99,7 +99,7 @@ def test_bad_parameters_and_scenarios_stop_the_nodes_with_a_named_error(tmp_path
             errors = [line for line in text.splitlines() if "[ERROR]" in line]
             assert errors and cases[k][3] in errors[0], f"{k}:\n{text}"
     finally:
-        from uav_coverage_core.runner.ros_mission import stop_processes
+        from uav_coverage_tools.runner.ros_mission import stop_processes
         stop_processes(list(procs.values()), grace_s=1.0)
 
 

@@ -15,8 +15,8 @@ import pytest
 
 from ros_helpers import processes_mentioning
 from uav_coverage_core.planners.greedy import GreedyPlanner
-from uav_coverage_core.runner.headless import run_mission, summary
-from uav_coverage_core.runner.ros_processes import pick_domain
+from uav_coverage_tools.runner.headless import run_mission, summary
+from uav_coverage_tools.runner.ros_processes import pick_domain
 from uav_coverage_core.scenario.loader import load_scenario
 
 TEST_DOMAINS = range(180, 200)
@@ -41,7 +41,7 @@ def test_a_killed_recorder_is_restarted_and_the_bag_merged(tmp_path):
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     # --step-period: on a quiet machine the whole mission flew in about the 2 s a new recorder
     # needs to start, so its part held only the final state (the merged bag none to read)
-    proc = subprocess.Popen([sys.executable, "-m", "uav_coverage_core.cli.main", "run", "--ros",
+    proc = subprocess.Popen([sys.executable, "-m", "uav_coverage_tools.cli.main", "run", "--ros",
                              "--scenario", str(sc), "--policy", "greedy", "--out", str(out),
                              "--step-period", "0.02", "--quiet"], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)

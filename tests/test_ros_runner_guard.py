@@ -12,8 +12,8 @@ import time
 
 import pytest
 
-from uav_coverage_core.runner.ros_guard import LOCK_NAME, OutLock, OutLockBusy, deadline_warning
-from uav_coverage_core.runner.ros_processes import pick_domain
+from uav_coverage_tools.runner.ros_guard import LOCK_NAME, OutLock, OutLockBusy, deadline_warning
+from uav_coverage_tools.runner.ros_processes import pick_domain
 
 TEST_DOMAINS = range(180, 200)
 SCENARIO = """\
@@ -29,7 +29,7 @@ uavs:
 
 
 def run_cmd(scenario, out, *extra):
-    return [sys.executable, "-m", "uav_coverage_core.cli.main", "run", "--ros", "--scenario",
+    return [sys.executable, "-m", "uav_coverage_tools.cli.main", "run", "--ros", "--scenario",
             str(scenario), "--policy", "greedy", "--out", str(out), "--quiet", *map(str, extra)]
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from uav_coverage_core.runner.ros_mission import NodeProcess, node_command, pick_domain
+from uav_coverage_tools.runner.ros_mission import NodeProcess, node_command, pick_domain
 from uav_coverage_core.workspace import workspace_env
 
 TEST_DOMAINS = range(150, 160)   # lock files keep concurrent runs apart

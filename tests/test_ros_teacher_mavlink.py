@@ -25,8 +25,8 @@ from mavlink_peer import AutopilotPeer
 from ros_helpers import processes_mentioning
 from uav_coverage_core.bags.reader import read_mission
 from uav_coverage_core.planners.registry import make_planner
-from uav_coverage_core.runner.headless import run_mission, summary
-from uav_coverage_core.runner.ros_mission import pick_domain
+from uav_coverage_tools.runner.headless import run_mission, summary
+from uav_coverage_tools.runner.ros_mission import pick_domain
 from uav_coverage_core.scenario.loader import load_scenario
 
 TEST_DOMAINS = range(230, 233)   # 232 is the largest id DDS allows; lock files share them
@@ -59,7 +59,7 @@ def run_cli(tmp_path: Path, name: str, w: int, h: int, *args, timeout_s: float =
         env.pop(key, None)
     t0 = time.monotonic()
     try:
-        proc = subprocess.run([sys.executable, "-m", "uav_coverage_core.cli.main", "run", "--ros",
+        proc = subprocess.run([sys.executable, "-m", "uav_coverage_tools.cli.main", "run", "--ros",
                                "--scenario", str(scenario), "--out", str(out), "--quiet", *args],
                               env=env, capture_output=True, text=True, timeout=timeout_s)
     finally:
@@ -236,7 +236,7 @@ def test_mavlink_flag_errors_exit_2_before_any_node(tmp_path):
                "--wait-for-arrival"], "needs the bridges in guided mode")]
     for args, needle in cases:
         out = tmp_path / "x"
-        r = subprocess.run([sys.executable, "-m", "uav_coverage_core.cli.main", "run",
+        r = subprocess.run([sys.executable, "-m", "uav_coverage_tools.cli.main", "run",
                             "--scenario", str(sc), "--out", str(out), "--quiet", *args],
                            capture_output=True, text=True, timeout=60)
         assert r.returncode == 2 and needle in r.stderr, (args, r.stderr)
@@ -246,6 +246,6 @@ def test_mavlink_flag_errors_exit_2_before_any_node(tmp_path):
 @pytest.mark.parametrize("backend,n,deadline,budget", [
     ("expert", 3, 1.0, 1.0), ("gemini", 1, 60.0, 54.0), ("openai", 4, 60.0, 13.5)])
 def test_teacher_deadlines_fit_every_decision_in_a_round(backend, n, deadline, budget):
-    from uav_coverage_core.runner.ros_mission import teacher_deadlines
+    from uav_coverage_tools.runner.ros_mission import teacher_deadlines
     assert teacher_deadlines(backend, n) == (deadline, budget)
     assert n * budget <= deadline or backend == "expert"

@@ -19,8 +19,8 @@ from ros_helpers import bag_messages
 
 from uav_coverage_core.bags.reader import read_mission
 from uav_coverage_core.planners.student import default_model_path
-from uav_coverage_core.runner.ros_mission import RosMission, pick_domain
-from uav_coverage_core.runner.ros_summary import summary_from_bag
+from uav_coverage_tools.runner.ros_mission import RosMission, pick_domain
+from uav_coverage_tools.runner.ros_summary import summary_from_bag
 from uav_coverage_core.scenario.loader import load_scenario
 
 TEST_DOMAINS = range(170, 180)   # lock files keep concurrent runs apart
@@ -117,7 +117,7 @@ def test_the_coloured_decision_order_flies_the_headless_mission_over_ros(tmp_pat
     """``decision_order: waves`` (``world.order``) is a world rule: over ROS in waves the
     simulator sends the coloured order and the swarm flies the headless trajectories."""
     from uav_coverage_core.planners.greedy import GreedyPlanner
-    from uav_coverage_core.runner.headless import run_mission, summary
+    from uav_coverage_tools.runner.headless import run_mission, summary
 
     uavs = {i: (0, 4 * i, 1) for i in range(5)}       # a line: by id, one long chain
     sc = scenario_file(tmp_path, 24, uavs)
@@ -143,7 +143,7 @@ def test_a_long_strict_chain_of_students_is_not_cut_short(tmp_path, domain):
     ahead and the swarm flies the headless mission. Before (waits counted from the state, the
     waiting nodes preparing), the same run had 141 early decisions and took 37 steps, not 43."""
     from uav_coverage_core.planners.student import StudentPlanner
-    from uav_coverage_core.runner.headless import run_mission, summary
+    from uav_coverage_tools.runner.headless import run_mission, summary
 
     path = Path(__file__).resolve().parents[1] / "scenarios" / "student10_60x60.yaml"
     sc = load_scenario(path)

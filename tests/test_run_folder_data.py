@@ -17,11 +17,11 @@ import torch
 import yaml
 
 from uav_coverage_core.bags.writer import MissionBagWriter
-from uav_coverage_core.cli.main import main
-from uav_coverage_core.learning import dataset as ds
+from uav_coverage_tools.cli.main import main
+from uav_coverage_tools.learning import dataset as ds
 from uav_coverage_core.planners.registry import make_planner
-from uav_coverage_core.runner.collect import EpisodeRecorder, TimedPlanner
-from uav_coverage_core.runner.headless import run_mission
+from uav_coverage_tools.runner.collect import EpisodeRecorder, TimedPlanner
+from uav_coverage_tools.runner.headless import run_mission
 from uav_coverage_core.scenario.loader import load_scenario
 from uav_coverage_core.scenario.model import Scenario, UavSpec
 

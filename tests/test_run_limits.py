@@ -7,8 +7,8 @@ from __future__ import annotations
 import pytest
 import yaml
 
-from uav_coverage_core.cli import run_checks
-from uav_coverage_core.cli.errors import CliError
+from uav_coverage_tools.cli import run_checks
+from uav_coverage_tools.cli.errors import CliError
 from uav_coverage_core.scenario.loader import MAX_UAV_ID, ScenarioError, scenario_from_dict
 from cli_helpers import run_cli as cli
 

@@ -9,8 +9,8 @@ import pytest
 
 from cli_helpers import ROOT, run_cli as cli
 from uav_coverage_core.planners.student import StudentPlanner
-from uav_coverage_core.runner.headless import run_mission, summary
-from uav_coverage_core.runner.ros_mission import pick_domain
+from uav_coverage_tools.runner.headless import run_mission, summary
+from uav_coverage_tools.runner.ros_mission import pick_domain
 from uav_coverage_core.scenario.loader import load_scenario
 
 TEST_DOMAINS = range(200, 215)          # lock files keep concurrent runs apart

@@ -243,9 +243,9 @@ def test_geojson_heading_turns_the_grid_and_auto_finds_the_long_side(tmp_path):
 
 
 def test_ground_goes_to_the_mavlink_bridges_and_the_summary(tmp_path):
-    from uav_coverage_core.cli.cmd_run import check_mavlink
+    from uav_coverage_tools.cli.cmd_run import check_mavlink
     from uav_coverage_core.planners.registry import make_planner
-    from uav_coverage_core.runner.headless import run_mission, summary
+    from uav_coverage_tools.runner.headless import run_mission, summary
 
     survey(tmp_path)
     sc = load_scenario(scenario(tmp_path, {"map": {"file": "field.geojson", "cell_size": 10},
@@ -363,7 +363,7 @@ def test_a_plain_scenario_needs_neither_pillow_nor_shapely():
 
 def test_the_shipped_room_scenario_loads_and_flies_to_tau():
     from uav_coverage_core.planners.registry import make_planner
-    from uav_coverage_core.runner.headless import run_mission
+    from uav_coverage_tools.runner.headless import run_mission
 
     sc = load_scenario(ROOT / "scenarios" / "room_site.yaml")
     assert (sc.width, sc.height, len(sc.static_obstacles)) == (32, 32, 342)

@@ -17,7 +17,7 @@ def test_pyserial_is_pinned_and_the_help_shows_the_serial_form():
     pins = [ln.split("#")[0].strip() for f in (ROOT / "requirements").glob("*.txt")
             for ln in f.read_text().splitlines()]
     assert any(p.startswith("pyserial==") for p in pins)
-    from uav_coverage_core.cli.main import build_parser
+    from uav_coverage_tools.cli.main import build_parser
 
     text = build_parser()._subparsers._group_actions[0].choices["run"].format_help()
     assert "/dev/ttyUSB0,57600" in text

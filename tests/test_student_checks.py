@@ -144,7 +144,7 @@ def test_the_core_refuses_each_bad_model_at_load(models, name):
 
 @pytest.mark.parametrize("name", AT_FIRST_DECISION)
 def test_a_model_that_loads_is_refused_by_its_first_decision(models, name):
-    from uav_coverage_core.runner.student_probe import first_decision_problem
+    from uav_coverage_core.planners.student_probe import first_decision_problem
 
     problem = first_decision_problem(StudentPlanner(models / name, watch=False))
     assert BAD[name] in problem and "\n" not in problem

@@ -8,10 +8,10 @@ import torch
 
 from uav_coverage_core.features import collate, encode
 from uav_coverage_core.features.onnx_io import INPUT_NAMES, MASKED_Q
-from uav_coverage_core.learning.export import example_inputs
-from uav_coverage_core.learning.gatv2 import DenseGATv2
-from uav_coverage_core.learning.losses import student_loss
-from uav_coverage_core.learning.model import (ModelConfig, StudentNet, batch_tensors,
+from uav_coverage_tools.learning.export import example_inputs
+from uav_coverage_tools.learning.gatv2 import DenseGATv2
+from uav_coverage_tools.learning.losses import student_loss
+from uav_coverage_tools.learning.model import (ModelConfig, StudentNet, batch_tensors,
                                               count_parameters)
 from uav_coverage_core.scenario.model import Scenario, UavSpec
 from uav_coverage_core.world.world import World

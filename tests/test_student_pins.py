@@ -9,8 +9,8 @@ import json
 
 import pytest
 
-from uav_coverage_core.bench.common import repo_root
-from uav_coverage_core.bench.pins import PINNED, PINS_FILE, fly_steps, pinned_scenario, sha256
+from uav_coverage_tools.bench.common import repo_root
+from uav_coverage_tools.bench.pins import PINNED, PINS_FILE, fly_steps, pinned_scenario, sha256
 from uav_coverage_core.features.encoder import FEATURE_VERSION
 from uav_coverage_core.planners.student import StudentPlanner
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from uav_coverage_core import swarm_rules
-from uav_coverage_core.runner.ros_mission import RosMission
+from uav_coverage_tools.runner.ros_mission import RosMission
 from uav_coverage_core.scenario.loader import scenario_from_dict
 from uav_coverage_core.swarm_rules import (CHAIN_WAIT_S, DEADLINE_RANGE_S, MODEL_ENV, SIM_DEADLINE_S,
                                            chain_wait_s, choose_model, mission_uav_ids)

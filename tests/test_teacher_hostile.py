@@ -11,7 +11,7 @@ import time
 import pytest
 
 from test_teacher_servers import Drip, FakeLLMServer, Hang, Raw, Reply, coverage_responder
-from uav_coverage_core.cli.main import main
+from uav_coverage_tools.cli.main import main
 from uav_coverage_core.scenario.model import Scenario, UavSpec
 from uav_coverage_core.teacher.backends import BackendError, RetryPolicy
 from uav_coverage_core.teacher.backends.gemini import GeminiBackend

@@ -15,7 +15,7 @@ from teacher_mission import (Mission, check_steps, fly_taught, ros_domain, scena
                              wait_for)
 from test_teacher_servers import Error, FakeLLMServer, Reply
 from uav_coverage_core.bags import read_mission, scan_mcap
-from uav_coverage_core.cli.main import main
+from uav_coverage_tools.cli.main import main
 from uav_coverage_core.scenario.model import Scenario, UavSpec
 from uav_coverage_core.world.msg_codec import states_fields
 from uav_coverage_core.world.world import World

@@ -14,7 +14,7 @@ from test_teacher_servers import (Drop, Error, FakeLLMServer, Hang, Reply, cover
                                   prompt_text)
 from uav_coverage_core.planners.base import blocked_cells, decide_one
 from uav_coverage_core.planners.greedy import GreedyPlanner
-from uav_coverage_core.runner.headless import run_mission
+from uav_coverage_tools.runner.headless import run_mission
 from uav_coverage_core.scenario.model import Scenario, UavSpec
 from uav_coverage_core.teacher.backends import RetryPolicy
 from uav_coverage_core.teacher.backends.gemini import GeminiBackend

@@ -18,21 +18,21 @@ import pytest
 import torch
 
 from uav_coverage_core.bags.reader import iter_decisions, read_mission
-from uav_coverage_core.bench.common import repo_root
-from uav_coverage_core.cli.main import main
+from uav_coverage_tools.bench.common import repo_root
+from uav_coverage_tools.cli.main import main
 from uav_coverage_core.features.encoder import FEATURE_VERSION, encode
 from uav_coverage_core.features.onnx_io import META_FEATURE_VERSION, META_TRAINING_DATA
-from uav_coverage_core.learning import dataset as ds
-from uav_coverage_core.learning.config import TrainArgs
-from uav_coverage_core.learning.dagger import TorchStudentPlanner
-from uav_coverage_core.learning.from_onnx import onnx_state
-from uav_coverage_core.learning.train import (CSV_FIELDS, load_checkpoint,
+from uav_coverage_tools.learning import dataset as ds
+from uav_coverage_tools.learning.config import TrainArgs
+from uav_coverage_tools.learning.dagger import TorchStudentPlanner
+from uav_coverage_tools.learning.from_onnx import onnx_state
+from uav_coverage_tools.learning.train import (CSV_FIELDS, load_checkpoint,
                                               model_from_checkpoint, train)
 from uav_coverage_core.planners.base import ActionValues, blocked_cells, choose, decide_team
 from uav_coverage_core.planners.greedy import GreedyPlanner
 from uav_coverage_core.planners.plan_tracker import PlanTracker
 from uav_coverage_core.planners.student import StudentPlanner
-from uav_coverage_core.runner.collect import CollectConfig, collect
+from uav_coverage_tools.runner.collect import CollectConfig, collect
 from uav_coverage_core.scenario.model import Scenario, UavSpec
 from uav_coverage_core.world.msg_codec import snapshot_roundtrip
 from uav_coverage_core.world.world import World
@@ -299,7 +299,7 @@ def test_dagger_round_adds_student_states_labelled_by_the_teacher(data_dir, tmp_
 def test_cli_help_is_fast_and_errors_are_clear(tmp_path, capsys):
     core = str(Path(__file__).resolve().parents[1] / "src" / "uav_coverage_core")
     env = dict(os.environ, PYTHONPATH=core + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    code = ("import sys\nfrom uav_coverage_core.cli.main import main\n"
+    code = ("import sys\nfrom uav_coverage_tools.cli.main import main\n"
             "for c in ('train', 'export'):\n"
             "    try:\n        main([c, '--help'])\n    except SystemExit:\n        pass\n"
             "print('TORCH', 'torch' in sys.modules)\n")

@@ -17,8 +17,8 @@ import pytest
 
 from mavlink_harness import CELL_M, HEADING, ORIGIN, PathFeed, flown, make_core, run
 from ros_helpers import processes_mentioning
-from uav_coverage_core.runner.mavlink_args import free_udp_base
-from uav_coverage_core.runner.ros_mission import pick_domain
+from uav_coverage_tools.runner.mavlink_args import free_udp_base
+from uav_coverage_tools.runner.ros_mission import pick_domain
 from uav_coverage_core.workspace import ros_executable, workspace_env
 from uav_mavlink_bridge.vehicle_model import PointMass
 
@@ -119,7 +119,7 @@ def _run_sim(tmp_path: Path, *args: str):
     domain = pick_domain({}, ids=range(225, 230))
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain.id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     try:
-        r = subprocess.run([sys.executable, "-m", "uav_coverage_core.cli.main", "run", "--ros",
+        r = subprocess.run([sys.executable, "-m", "uav_coverage_tools.cli.main", "run", "--ros",
                             "--scenario", str(sc), "--out", str(out), "--quiet", "--policy",
                             "greedy", "--mavlink", "sim", "--mavlink-linger", "1", *args],
                            env=env, capture_output=True, text=True, timeout=150)

@@ -25,7 +25,7 @@ from uav_coverage_core.planners.expert import ExpertPlanner
 from uav_coverage_core.planners.greedy import GreedyPlanner
 from uav_coverage_core.planners.registry import make_planner
 from uav_coverage_core.planners.student import default_model_path
-from uav_coverage_core.runner import headless
+from uav_coverage_tools.runner import headless
 from uav_coverage_core.scenario.generator import random_scenario
 from uav_coverage_core.scenario.model import DynamicObstacles, Scenario, UavSpec
 from uav_coverage_core.scenario.table3 import TABLE3

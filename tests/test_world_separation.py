@@ -10,7 +10,7 @@ import pytest
 from uav_coverage_core.planners.base import blocked_cells, decide_team
 from uav_coverage_core.planners.registry import make_planner
 from uav_coverage_core.planners.student import default_model_path
-from uav_coverage_core.runner.headless import air_conflicts, audit, run_mission
+from uav_coverage_tools.runner.headless import air_conflicts, audit, run_mission
 from uav_coverage_core.scenario.generator import random_scenario
 from uav_coverage_core.scenario.loader import ScenarioError, load_scenario
 from uav_coverage_core.scenario.model import Scenario, UavSpec

@@ -12,6 +12,13 @@
   <exec_depend>uav_coverage_core</exec_depend>
   <exec_depend>uav_coverage_ros</exec_depend>
 
+  <!-- the onboard library's corners this package uses (uav_coverage_core setup.py extras) -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>python3-google-genai-pip</exec_depend>
+  <exec_depend>python3-openai-pip</exec_depend>
+  <exec_depend>python3-httpx</exec_depend>
+
   <test_depend>python3-pytest</test_depend>
 
   <export>

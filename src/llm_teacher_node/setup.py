@@ -1,16 +1,8 @@
 """Packaging of llm_teacher_node (ament_python; built by colcon, scripts in lib/llm_teacher_node for `ros2 run`)."""
-import os
-from glob import glob
 
 from setuptools import find_packages, setup
 
 PACKAGE = "llm_teacher_node"
-
-
-def _files(folder):
-    """The files (not dot-files) directly in `folder`, to install under share/llm_teacher_node/<folder>."""
-    return sorted(p for p in glob(os.path.join(folder, "*")) if os.path.isfile(p))
-
 
 setup(
     name=PACKAGE,
@@ -19,8 +11,6 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
-        ("share/" + PACKAGE + "/launch", _files("launch")),
-        ("share/" + PACKAGE + "/config", _files("config")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

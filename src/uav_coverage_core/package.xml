@@ -3,26 +3,17 @@
 <package format="3">
   <name>uav_coverage_core</name>
   <version>0.1.0</version>
-  <description>ROS-free core of the UAV coverage swarm: world rules, scenarios, planners, the headless runner and its command line (uav-coverage).</description>
+  <description>The onboard library of the UAV coverage swarm, ROS-free: world rules and the simulator's round, scenarios, feature encoding, planners and the ONNX student, the teacher's prompt and parsing, bags and topic names. A drone installs it with numpy, onnxruntime and PyYAML only.</description>
   <maintainer email="maintainers@uav-coverage.dev">UAV coverage maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <!-- rosdep keys of the PyPI packages the core imports (pinned in requirements/*.txt);
-       torch, onnx and the LLM SDKs are imported only by training, export and the teacher -->
+  <!-- What every module imports at load time. Three corners import more, and only when used:
+       bags/ (rosbags, mcap), the map readers scenario/maps/{rosmap,geojson}.py (pillow,
+       shapely) and the LLM backends teacher/backends/ (google-genai, openai, httpx). The
+       packages that use those corners name those keys (setup.py: extras bags, maps, llm). -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-onnxruntime-pip</exec_depend>
-  <exec_depend>python3-onnx-pip</exec_depend>
-  <exec_depend>python3-torch</exec_depend>
-  <exec_depend>python3-rosbags-pip</exec_depend>
-  <exec_depend>python3-mcap-pip</exec_depend>
-  <exec_depend>python3-pil</exec_depend>
-  <exec_depend>python3-shapely</exec_depend>
-  <exec_depend>python3-google-genai-pip</exec_depend>
-  <exec_depend>python3-openai-pip</exec_depend>
-  <exec_depend>python3-httpx</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -1,16 +1,15 @@
-"""Packaging of uav_coverage_core (ament_python; built by colcon, scripts in lib/uav_coverage_core for `ros2 run`)."""
-import os
-from glob import glob
+"""Packaging of uav_coverage_core, the onboard library (ament_python; built by colcon).
 
+A drone installs this with numpy, onnxruntime and PyYAML only. The extras name what three
+corners import when they are used: ``bags`` (bags/), ``maps`` (the ROS map_server and GeoJSON
+readers), ``llm`` (the Gemini and OpenAI-compatible teacher backends).
+"""
 from setuptools import find_packages, setup
 
 PACKAGE = "uav_coverage_core"
-
-
-def _files(folder):
-    """The files (not dot-files) directly in `folder`, to install under share/uav_coverage_core/<folder>."""
-    return sorted(p for p in glob(os.path.join(folder, "*")) if os.path.isfile(p))
-
+DESCRIPTION = ("The onboard library of the UAV coverage swarm, ROS-free: world rules and the "
+               "simulator's round, scenarios, features, planners and the ONNX student, the "
+               "teacher's prompt and parsing, bags and topic names.")
 
 setup(
     name=PACKAGE,
@@ -19,19 +18,17 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
-        ("share/" + PACKAGE + "/launch", _files("launch")),
-        ("share/" + PACKAGE + "/config", _files("config")),
     ],
-    install_requires=["setuptools", "numpy", "PyYAML", "matplotlib"],
+    install_requires=["numpy", "PyYAML", "onnxruntime"],
+    extras_require={
+        "bags": ["rosbags", "mcap"],
+        "maps": ["pillow", "shapely"],
+        "llm": ["google-genai", "openai", "httpx"],
+    },
     zip_safe=True,
     maintainer="UAV coverage maintainers",
     maintainer_email="maintainers@uav-coverage.dev",
-    description="ROS-free core of the UAV coverage swarm: world rules, scenarios, planners, the headless runner and its command line (uav-coverage).",
+    description=DESCRIPTION,
     license="Apache-2.0",
     python_requires=">=3.11",
-    entry_points={
-        "console_scripts": [
-            "uav-coverage = uav_coverage_core.cli.main:main",
-        ],
-    },
 )

@@ -1,16 +1,8 @@
 """Packaging of uav_coverage_sim (ament_python; built by colcon, scripts in lib/uav_coverage_sim for `ros2 run`)."""
-import os
-from glob import glob
 
 from setuptools import find_packages, setup
 
 PACKAGE = "uav_coverage_sim"
-
-
-def _files(folder):
-    """The files (not dot-files) directly in `folder`, to install under share/uav_coverage_sim/<folder>."""
-    return sorted(p for p in glob(os.path.join(folder, "*")) if os.path.isfile(p))
-
 
 setup(
     name=PACKAGE,
@@ -19,8 +11,6 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
-        ("share/" + PACKAGE + "/launch", _files("launch")),
-        ("share/" + PACKAGE + "/config", _files("config")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

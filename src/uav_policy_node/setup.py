@@ -1,21 +1,13 @@
 """Packaging of uav_policy_node (ament_python; built by colcon, scripts in lib/uav_policy_node for `ros2 run`)."""
 import os
-from glob import glob
 
 from setuptools import find_packages, setup
 
 PACKAGE = "uav_policy_node"
 
-
 # The shipped student (the repository's models/student.onnx) goes to share/<pkg>/models, where
 # the onnx backend finds it through the ament index from any working directory.
 MODEL = os.path.join("..", "..", "models", "student.onnx")
-
-
-def _files(folder):
-    """The files (not dot-files) directly in `folder`, to install under share/uav_policy_node/<folder>."""
-    return sorted(p for p in glob(os.path.join(folder, "*")) if os.path.isfile(p))
-
 
 setup(
     name=PACKAGE,
@@ -24,8 +16,6 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
-        ("share/" + PACKAGE + "/launch", _files("launch")),
-        ("share/" + PACKAGE + "/config", _files("config")),
         ("share/" + PACKAGE + "/models", [MODEL] if os.path.isfile(MODEL) else []),
     ],
     install_requires=["setuptools"],

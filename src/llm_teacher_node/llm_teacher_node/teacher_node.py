@@ -1,7 +1,7 @@
 """The teacher node: the LLM teacher (or the built-in expert) decides for the UAVs it teaches,
 in the policy nodes' place in the intent chain, and the mission is recorded into a bag.
 
-``ros2 run llm_teacher_node teacher_node --ros-args --params-file <share>/config/teacher.yaml
+``ros2 run llm_teacher_node teacher_node --ros-args --params-file <share>/uav_coverage_bringup/params/teacher.yaml
 -p backend:=gemini -p bag_dir:=DIR [-p uav_ids:=[0,2]]``
 
 On each ``/swarm/state`` every UAV it teaches (``uav_ids``; unset: every UAV in the decision

@@ -229,6 +229,29 @@ def ros_executable(pkg: str, exe: str, root: str | os.PathLike | None = None,
                          f"{env.get('AMENT_PREFIX_PATH', '')!r}: run `make setup`")
 
 
+BRINGUP = "uav_coverage_bringup"   # launch files, params/, scenarios/, maps/ in its share/
+
+
+def package_share(pkg: str, env: dict[str, str] | None = None,
+                  root: str | os.PathLike | None = None) -> Path | None:
+    """<prefix>/share/<pkg> of the first AMENT_PREFIX_PATH entry whose ament index lists
+    `pkg` (as ``ament_index_python.get_package_share_directory``), or None when none does."""
+    env = workspace_env(root) if env is None else env
+    for prefix in _split(env.get("AMENT_PREFIX_PATH")):
+        if (Path(prefix) / INDEX_PACKAGES / pkg).is_file():
+            return Path(prefix) / "share" / pkg
+    return None
+
+
+def params_file(node: str, env: dict[str, str] | None = None) -> Path | None:
+    """The parameter file ``uav_coverage_bringup`` installs for ``node`` (``sim``, ``policy``,
+    ``recorder``, ``teacher``, ``bridge``): share/uav_coverage_bringup/params/<node>.yaml, or
+    None when the bringup package is not installed or has none."""
+    share = package_share(BRINGUP, env)
+    path = share / "params" / f"{node}.yaml" if share else None
+    return path if path is not None and path.is_file() else None
+
+
 def in_workspace_env(root: Path | None = None) -> bool:
     """True when this process already runs with workspace_env() (or a sourced install/setup.bash)."""
     root = find_workspace_root() if root is None else root

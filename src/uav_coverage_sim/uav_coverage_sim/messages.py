@@ -27,7 +27,7 @@ from uav_coverage_core.world.msg_codec import states_fields
 from uav_coverage_core.world.reasons import REASON_CODES
 from uav_coverage_core.world.world import World
 
-from .lockstep import Conflict
+from uav_coverage_core.world.lockstep import Conflict
 
 FRAME = "map"
 OCCUPIED, FREE, UNKNOWN = 100, 0, -1   # OccupancyGrid cell values [0..100 probability, -1 unknown]

@@ -63,7 +63,7 @@ from . import messages
 from .arrival import Arrivals, subscribe_flags
 from .attendance import Attendance, without
 from .flight import FlightWiring, write_json
-from .lockstep import Round, apply_fail, apply_join, stale_conflict
+from uav_coverage_core.world.lockstep import Round, apply_fail, apply_join, stale_conflict
 from .sim_params import PARAMS, load_world
 from .sim_services import RequestQueue, SimServices
 

@@ -1,7 +1,7 @@
 """The MAVLink bridge node of one UAV: the simulator's grid moves flown by a real autopilot.
 
 Start one per UAV in the UAV's namespace (``bridge_node --ros-args -r __ns:=/uav0
---params-file <share>/uav_mavlink_bridge/config/bridge.yaml -p uav_id:=0 -p
+--params-file <share>/uav_coverage_bringup/params/bridge.yaml -p uav_id:=0 -p
 connection:=udpout:127.0.0.1:14550``). All the MAVLink logic is ROS-free (``core``,
 ``flow``, ``link``, ``mission``, ``geo``, ``setpoints``); this file only wires it to ROS.
 

@@ -71,7 +71,7 @@ def make_backend(name: str, *, model_path: str = "", ort_threads: int = 1,
             raise ValueError(f"parameter 'model_path' = {model_path!r}: {text}") from None
         raise ValueError(f"parameter 'backend' = {name!r} cannot start: {text}") from None
     if hasattr(planner, "q_values"):     # a learned backend: its first decision, tried now
-        from uav_coverage_core.runner.student_probe import first_decision_problem
+        from uav_coverage_core.planners.student_probe import first_decision_problem
 
         problem = first_decision_problem(planner)
         if problem:

@@ -1,0 +1,189 @@
+"""The ``uav-coverage run --ros`` flow: the ``RosMission`` of the CLI's arguments, flown under
+the ``--out`` folder's lock, its bag read back into ``summary.json`` and the pictures.
+
+``runner.ros_mission`` owns the processes of one mission; this module turns the parsed
+arguments into one (``mission_of``), runs it with a progress bar (``run_ros_mission``) and
+writes the outputs. The CLI (``cli/cmd_run.py``) calls ``run_ros_mission`` and nothing else.
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+import time
+from pathlib import Path
+
+from uav_coverage_core.swarm_rules import mission_uav_ids
+
+from .ros_mission import (TEACHER_BAGS, TEACHER_POLICY, RosMission, RosMissionError,
+                          mission_timeout_s, signals_raise, teacher_deadlines)
+
+
+def _replace_bag(bag: Path) -> None:
+    """--out replaces the bag (or the teacher's bags) an earlier run left there."""
+    if bag.is_dir() and ((bag / "metadata.yaml").exists() or any(bag.glob("*.mcap"))
+                         or any(bag.glob("*/metadata.yaml")) or any(bag.glob("*/*.mcap"))):
+        shutil.rmtree(bag)
+
+
+def mission_of(args, flown: Path, out: Path, ids: tuple[int, ...]) -> RosMission:
+    """The ``RosMission`` of the ``run --ros`` arguments: policy nodes, or the teacher node
+    for ``--policy llm`` (backend, model, URL, cache, deadlines), and the MAVLink bridges."""
+    extra: dict = {}
+    if args.policy == TEACHER_POLICY:
+        backend = getattr(args, "llm_backend", None) or "gemini"
+        deadline, budget = teacher_deadlines(backend, len(ids))
+        teacher = {"backend": backend, "bag_dir": str(out / TEACHER_BAGS),
+                   "decision_budget_s": float(budget)}
+        for key, flag in (("model", "llm_model"), ("base_url", "llm_base_url")):
+            if getattr(args, flag, None):
+                teacher[key] = str(getattr(args, flag))
+        if getattr(args, "llm_cache", None):
+            teacher["cache_dir"] = str(Path(args.llm_cache).expanduser().resolve())
+        extra = {"teacher_params": teacher, "deadline_s": deadline}
+    if getattr(args, "intent_deadline", None) is not None:   # run --intent-deadline S
+        extra["deadline_s"] = float(args.intent_deadline)
+        if "teacher_params" in extra:     # every UAV's decision still fits in one round
+            budget = round(0.9 * extra["deadline_s"] / max(len(ids), 1), 3)
+            extra["teacher_params"]["decision_budget_s"] = float(
+                min(extra["teacher_params"]["decision_budget_s"], max(budget, 0.1)))
+    if getattr(args, "step_period", None) is not None:      # run --step-period S
+        extra["step_period_s"] = float(args.step_period)
+    if getattr(args, "mavlink", None):
+        extra.update(mavlink=args.mavlink, mavlink_params=getattr(args, "mavlink_params", {}),
+                     bridge_linger_s=float(getattr(args, "mavlink_linger", None) or 0.0))
+        if getattr(args, "wait_for_arrival", None):
+            from .mission import ARRIVAL_TIMEOUT_S
+            extra.setdefault("sim_params", {}).update(wait_for_arrival=True,
+                                                      arrival_timeout_s=ARRIVAL_TIMEOUT_S)
+    if getattr(args, "student_model", None):   # the file run_checks.check_student loaded
+        extra["policy_params"] = {"model_path": str(args.student_model)}
+    if getattr(args, "chaining", None):      # run --chaining strict|waves
+        extra.setdefault("sim_params", {})["chaining"] = str(args.chaining)
+    return RosMission(flown, out, policy=args.policy, uav_ids=ids,
+                      record_values=bool(getattr(args, "record_values", False)), **extra)
+
+
+def run_ros_mission(args, wrap=None) -> int:
+    """``_fly(args, wrap)`` holding the ``--out`` folder's lock (``ros_guard.OutLock``): a second
+    run into the same folder is refused with one line, exit 2."""
+    from .ros_guard import OutLock, OutLockBusy
+    try:
+        lock = OutLock(Path(args.out)).acquire()
+    except OutLockBusy as e:
+        print(f"uav-coverage run --ros: error: {e}", file=sys.stderr)
+        return 2
+    with lock:
+        return _fly(args, wrap)
+
+
+def _fly(args, wrap=None) -> int:
+    """The ``uav-coverage run --ros`` handler (``args``: scenario, policy, out, seed,
+    max_steps, quiet; llm_backend, llm_model, llm_base_url, llm_cache for --policy llm;
+    mavlink, mavlink_params, mavlink_linger, wait_for_arrival; ``wrap(mission, say)``, if
+    given, returns the mission to fly instead). Returns the exit status: 0
+    when the mission ran (whether or not it reached tau), 1 when it could not run."""
+    from .mission import load, report_line, teacher_line
+    from uav_coverage_core.scenario.loader import save_scenario
+    from uav_coverage_core.workspace import WorkspaceError
+    from .headless import write_outputs
+    from .ros_summary import summary_from_bag
+
+    scenario = getattr(args, "loaded_scenario", None) or load(args)   # overrides applied
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    for old_bag in (out / "bag", out / TEACHER_BAGS):
+        _replace_bag(old_bag)
+    flown = save_scenario(scenario, out / "scenario.yaml")
+    ids = mission_uav_ids(scenario)
+    mission = mission_of(args, Path(flown).resolve(), out.resolve(), tuple(ids))
+    bar = None
+    if not getattr(args, "quiet", False):
+        from tqdm import tqdm
+
+        bar = tqdm(total=scenario.max_steps, unit="step", desc=f"ros {args.policy} "
+                   f"{scenario.name}", file=sys.stderr, dynamic_ncols=True)
+
+    def progress(st: dict) -> None:
+        if bar is not None:
+            bar.update(int(st["step"]) - bar.n)
+            bar.set_postfix(coverage=f"{st['coverage']:.3f}", alive=len(st["alive"]),
+                            missing=len(st["missing"]), refresh=False)
+
+    def say(text: str) -> None:
+        (bar.write if bar is not None else print)(text, file=sys.stderr)
+
+    if wrap is not None:      # the CLI's --hosts netns: the mission across namespaces
+        mission = wrap(mission, say)
+    t0 = time.monotonic()
+    try:
+        with signals_raise(), mission:
+            mission.start()
+            if bar is not None:
+                bar.set_postfix_str(f"domain {mission.domain.id}: starting nodes")
+            arrival = mission.sim_params.get("arrival_timeout_s", 0.0)
+            mission.wait_done(mission_timeout_s(scenario.max_steps, mission.deadline_s,
+                                                mission.max_retries, mission.step_period_s,
+                                                arrival_timeout_s=arrival), progress)
+            time.sleep(0.5)   # the recorder takes the final state and status
+            wall_s = time.monotonic() - t0
+            mission.linger_bridges(say)
+    except (RosMissionError, WorkspaceError) as e:
+        print(f"uav-coverage run --ros: error: {e}", file=sys.stderr)
+        return 1
+    finally:
+        if bar is not None:
+            bar.close()
+    from .ros_recorder import merge_parts
+    recorder = merge_parts(mission)        # parts of a restarted recorder -> one bag
+    try:
+        data = summary_from_bag(mission.bag_dir, scenario, args.policy, wall_s=wall_s)
+    except ValueError as e:        # a bag with no state to read (one line, not a traceback)
+        print(f"uav-coverage run --ros: error: {e} (logs: {out / 'logs'})", file=sys.stderr)
+        return 1
+    from .ros_summary import add_flight
+    tracks = add_flight(data, mission.flight_path)   # the world followed the vehicles
+    if recorder is not None:
+        recorder["lost_steps"] = data["ros"]["state_gaps"]
+        data["ros"]["recorder"] = recorder
+        data.setdefault("warnings", []).append(
+            f"the recorder was restarted {len(recorder['restarts'])} time(s); the states of "
+            f"steps {recorder['lost_steps']} were not recorded (their moves are not audited)")
+    data["ros"] = {"domain_id": mission.domain.id, "bag": str(mission.bag_dir),
+                   "logs": str(out / "logs"), **data.get("ros", {})}
+    data["ros"].update(getattr(mission, "report", dict)())   # --hosts: namespaces, faults
+    from .ros_guard import deadline_warning
+    late = deadline_warning(data, mission.deadline_s)
+    data["ros"]["intent_deadline_s"] = float(mission.deadline_s)
+    if late:
+        data.setdefault("warnings", []).append(late)
+        print(f"warning: {late}", file=sys.stderr)
+    if mission.bridges:
+        data["ros"]["mavlink"] = {str(u): next(a[12:] for a in argv if a.startswith(
+            "connection:=")) for u, argv in mission.bridges}
+    if mission.teacher_params is not None:
+        data["teacher"] = _teacher_costs(mission.teacher_bag_dir)
+    if getattr(args, "student_model", None):
+        data["model"] = args.student_model       # every policy node loaded this file
+    paths = write_outputs(data, out, flown=tracks)
+    print(report_line(data))
+    if data.get("flight"):
+        from .ros_summary import flight_line
+        print(flight_line(data["flight"]))
+    if data.get("teacher"):
+        print(teacher_line(data["teacher"]))
+    print(f"bag: {mission.bag_dir}")
+    if mission.teacher_params is not None:
+        print(f"teacher bag: {mission.teacher_bag_dir}")
+    print("outputs: " + ", ".join(str(p) for p in paths.values()))
+    return 0
+
+
+def _teacher_costs(bag_dir: Path) -> dict:
+    """The teacher node's sums (``teacher_costs`` of its bag's custom data); {} if unread."""
+    from uav_coverage_core.bags.reader import read_mission
+    try:
+        return json.loads(read_mission(bag_dir).custom_data.get("teacher_costs", "{}"))
+    except (OSError, ValueError) as e:
+        print(f"warning: no teacher costs in {bag_dir}: {e}", file=sys.stderr)
+        return {}
