@@ -26,7 +26,7 @@ ROS_MODULES = {"rclpy", "rcl_interfaces", "builtin_interfaces", "std_msgs", "nav
 # Each package's layers, lowest first: a module imports only from its own folder and lower
 # layers (one layer's folders do not import each other either). The tools sit on the core.
 LAYERS = {
-    CORE: (("topics", "workspace", "swarm_rules", "geo"),  # names, rules, grid-to-geodesy
+    CORE: (("topics", "workspace", "swarm_rules", "geo", "launch_args"),  # names, rules
            ("scenario",),                                  # the mission's description
            ("world",),                                     # its rules and the round
            ("features",),

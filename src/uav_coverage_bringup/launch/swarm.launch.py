@@ -1,24 +1,25 @@
-"""Launch a swarm mission: the simulator and one policy node per UAV of a scenario.
+"""Launch a swarm mission on one host: the simulator and one policy node per UAV of a scenario.
 
-    ros2 launch uav_coverage_bringup swarm.launch.py scenario:=/path/to/scenario.yaml \
-        [backend:=greedy|onnx] [model_path:=/path/to/student.onnx] [intent_deadline_s:=1.0] \
-        [bag:=/path/to/new_bag_folder]
+    ros2 launch uav_coverage_bringup swarm.launch.py scenario:=demo.yaml \
+        [backend:=greedy|onnx|...] [model_path:=/path/to/student.onnx] [intent_deadline_s:=1.0] \
+        [step_period_s:=0.0] [seed:=-1] [chaining:=waves|strict] [decision_order:=id|waves] \
+        [params_file:=/path/to/more.yaml] [bag:=/path/to/new_bag_folder]
 
-One policy node runs per UAV the scenario names, its joins included (a node whose UAV has
-not joined yet idles), each in its namespace ``/uav<id>``; a UAV added later through
-``/swarm/add_uav`` gets none (the simulator's warning names the command that starts it).
-Parameters come from this package's ``params/*.yaml`` (found through the ament index), then the
-launch arguments. The rules shared with ``uav-coverage run --ros`` come from
+``scenario`` is a file, or the name of one this package installs (share/.../scenarios), so the
+line above works from any folder. One policy node runs per UAV the scenario names, its joins
+included (a node whose UAV has not joined yet idles), each in its namespace ``/uav<id>``; a
+UAV added later through ``/swarm/add_uav`` gets none: start it with ``drone.launch.py
+uav_id:=N``, as the simulator's warning says. Parameters come from this package's
+``params/<node>.yaml``, then ``params_file`` (one YAML for every node, ``/**`` or per node
+name), then the arguments. The rules shared with ``uav-coverage run --ros`` come from
 ``uav_coverage_core.swarm_rules``: the UAV ids, the policy nodes' wait (half the simulator's
-deadline) and, for an empty ``model_path``, the policy node's choice of model. With
-``bag`` set, the recorder records every mission topic there and the simulator waits for it too.
+deadline) and, for an empty ``model_path``, the policy node's choice of model. With ``bag`` set,
+the recorder records every mission topic there and the simulator waits for it too.
 
 Nodes keep their own names (no ``name=``: launch_ros would give every node of the simulator's
 process, its services node too, the same name). The simulator and every policy node are
 required: when one exits (a bad backend, a crash, the simulator's ``linger_s``), the whole
 launch shuts down, as ``uav-coverage run --ros`` stops its mission.
-Needs a full ROS 2 install (``launch``, ``launch_ros``); ``uav-coverage run --ros`` starts the
-same processes without it.
 """
 import os
 
@@ -28,34 +29,43 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction, Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+PACKAGE = "uav_coverage_bringup"
 
-def _config(package: str, name: str) -> str:
-    """This package's params/<name> (``package``: the node package it is for, unused)."""
-    return os.path.join(get_package_share_directory("uav_coverage_bringup"), "params", name)
+
+def _share() -> str:
+    return get_package_share_directory(PACKAGE)
+
+
+def _config(name: str) -> str:
+    return os.path.join(_share(), "params", name)
+
+
+def _arg(context, name: str) -> str:
+    return LaunchConfiguration(name).perform(context)
 
 
 def _swarm(context):
+    from uav_coverage_core import launch_args as la
     from uav_coverage_core.scenario.loader import load_scenario
     from uav_coverage_core.swarm_rules import chain_wait_s, mission_uav_ids
 
-    scenario = LaunchConfiguration("scenario").perform(context)
-    backend = LaunchConfiguration("backend").perform(context)
-    raw = LaunchConfiguration("intent_deadline_s").perform(context)
-    try:
-        deadline = float(raw)
-    except ValueError:
-        raise ValueError(f"launch argument 'intent_deadline_s' = {raw!r} must be a number of "
-                         "seconds, e.g. intent_deadline_s:=1.0") from None
-    bag = LaunchConfiguration("bag").perform(context)
-    model = LaunchConfiguration("model_path").perform(context)
-    sc = load_scenario(scenario)
-    ids = mission_uav_ids(sc)
-    sim_params = {"scenario": scenario, "intent_deadline_s": deadline,
+    scenario = la.scenario_path(_arg(context, "scenario"), _share())
+    deadline = la.number("intent_deadline_s", _arg(context, "intent_deadline_s"), "1.0")
+    period = la.number("step_period_s", _arg(context, "step_period_s"), "0.5")
+    seed = la.number("seed", _arg(context, "seed"), "7", kind=int)
+    chaining = la.choice("chaining", _arg(context, "chaining"), ("waves", "strict"))
+    order = la.choice("decision_order", _arg(context, "decision_order"), ("", "id", "waves"))
+    extra = _arg(context, "params_file")
+    bag = _arg(context, "bag")
+    model = _arg(context, "model_path")
+    ids = mission_uav_ids(load_scenario(scenario))
+    sim_params = {"scenario": scenario, "intent_deadline_s": deadline, "step_period_s": period,
+                  "seed": seed, "chaining": chaining, "decision_order": order,
                   "wait_for_subscribers": len(ids) + (1 if bag else 0)}
     actions = [Node(package="uav_coverage_sim", executable="sim_node", output="screen",
-                    parameters=[_config("uav_coverage_sim", "sim.yaml"), sim_params],
+                    parameters=[*la.params_files(_config("sim.yaml"), extra), sim_params],
                     on_exit=Shutdown(reason="the simulator exited"))]
-    policy = {"backend": backend, "intent_deadline_s": chain_wait_s(deadline),
+    policy = {"backend": _arg(context, "backend"), "intent_deadline_s": chain_wait_s(deadline),
               # join once every policy node, the simulator (and recorder) hear it
               "wait_for_subscribers": len(ids) + 1 + (1 if bag else 0),
               # the whole swarm on this host: no node works ahead of the one whose turn it is
@@ -65,13 +75,13 @@ def _swarm(context):
     for uid in ids:
         actions.append(Node(
             package="uav_policy_node", executable="policy_node", namespace=f"uav{uid}",
-            output="screen", parameters=[_config("uav_policy_node", "policy.yaml"),
-                                         {"uav_id": uid, **policy}],
+            output="screen",
+            parameters=[*la.params_files(_config("policy.yaml"), extra), {"uav_id": uid, **policy}],
             on_exit=Shutdown(reason=f"the policy node of UAV {uid} exited")))
     if bag:
         actions.append(Node(package="uav_coverage_sim", executable="recorder_node",
                             output="screen",
-                            parameters=[_config("uav_coverage_sim", "recorder.yaml"),
+                            parameters=[*la.params_files(_config("recorder.yaml"), extra),
                                         {"bag_path": bag}]))
     return actions
 
@@ -80,7 +90,8 @@ def generate_launch_description():
     from uav_coverage_core.swarm_rules import SIM_DEADLINE_S
 
     return LaunchDescription([
-        DeclareLaunchArgument("scenario", description="scenario YAML file to fly"),
+        DeclareLaunchArgument("scenario", description="scenario YAML file to fly, or the name "
+                              "of one installed in share/uav_coverage_bringup/scenarios"),
         DeclareLaunchArgument("backend", default_value="greedy",
                               description="policy backend of every UAV: greedy, random, onnx, ..."),
         DeclareLaunchArgument("model_path", default_value="",
@@ -90,6 +101,21 @@ def generate_launch_description():
         DeclareLaunchArgument("intent_deadline_s", default_value=str(SIM_DEADLINE_S),
                               description="[s] the simulator's intent deadline; the policy "
                                           "nodes wait half of it for the UAVs ahead"),
+        DeclareLaunchArgument("step_period_s", default_value="0.0",
+                              description="[s] least time between two steps; 0: as fast as "
+                                          "the rounds close"),
+        DeclareLaunchArgument("seed", default_value="-1",
+                              description="seed of the starts and dynamic obstacles; -1: the "
+                                          "scenario's"),
+        DeclareLaunchArgument("chaining", default_value="waves",
+                              description="waves: a UAV waits only for those whose claims can "
+                                          "change its decision; strict: for all before it"),
+        DeclareLaunchArgument("decision_order", default_value="",
+                              description="who decides first each step: id or waves; empty: "
+                                          "the scenario's"),
+        DeclareLaunchArgument("params_file", default_value="",
+                              description="a parameter YAML applied to every node on top of "
+                                          "params/<node>.yaml; empty: none"),
         DeclareLaunchArgument("bag", default_value="",
                               description="record into this new bag folder; empty: no bag"),
         OpaqueFunction(function=_swarm),

@@ -16,8 +16,9 @@ RECORDER_NODE = "recorder_node"   # the recorder's node name: it listens on ever
 def policy_node_command(uav_id: int) -> str:
     """How to start UAV ``uav_id``'s policy node by hand (a UAV added by /swarm/add_uav has
     none: a launch starts nodes only for the UAVs its scenario names)."""
-    return (f"ros2 run uav_policy_node policy_node --ros-args -r __ns:={uav_namespace(uav_id)} "
-            f"-p uav_id:={uav_id}")
+    return (f"ros2 launch uav_coverage_bringup drone.launch.py uav_id:={uav_id} (or: ros2 run "
+            f"uav_policy_node policy_node --ros-args -r __ns:={uav_namespace(uav_id)} "
+            f"-p uav_id:={uav_id})")
 
 
 def interface_msg_dir() -> Path:

@@ -6,7 +6,6 @@ overrides, or raises ``ParamError`` naming the parameter and what to fix.
 """
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 from uav_coverage_core.planners.waves import RULES
@@ -63,13 +62,16 @@ PARAMS = (
           choices=RULES),
     Param("pack_state", True, "-", "send /swarm/state with bit grids and paths as moves "
           "(false: a byte per cell and index paths, as older versions)"),
+    Param("decision_order", "", "-", "who decides first each step: id (ascending ids) or "
+          "waves (world.order); empty: the scenario's", choices=("", "id", "waves")),
     Param("compress_state", True, "-", "with pack_state: the bit grids and the moves go out "
           "deflated (a third of the bytes on the radio); false: as they are"),
 )
 
 
 def load_world(p: dict) -> World:
-    """The world of parameter ``scenario`` with the ``seed``/``max_steps`` overrides."""
+    """The world of parameter ``scenario`` with the ``seed`` / ``max_steps`` /
+    ``decision_order`` / ``min_separation`` overrides (``Scenario.with_overrides``)."""
     from uav_coverage_core.scenario.loader import load_scenario
 
     path = p["scenario"]
@@ -81,14 +83,11 @@ def load_world(p: dict) -> World:
         scenario = load_scenario(path)
     except ValueError as e:
         raise ParamError(f"parameter 'scenario' ({path}) does not validate: {e}") from None
-    changes = {}
-    if p["seed"] >= 0:
-        changes["seed"] = p["seed"]
-    if p["max_steps"] > 0:
-        changes["max_steps"] = p["max_steps"]
     if p["follow_vehicles"] and not p["wait_for_arrival"]:
         raise ParamError("parameter 'follow_vehicles' needs wait_for_arrival: true (the world "
                          "follows the vehicles at the close of the rounds that wait for them)")
-    if p["min_separation"] >= 0:
-        changes["min_separation"] = p["min_separation"]
-    return World(dataclasses.replace(scenario, **changes) if changes else scenario)
+    return World(scenario.with_overrides(
+        seed=p["seed"] if p["seed"] >= 0 else None,
+        max_steps=p["max_steps"] if p["max_steps"] > 0 else None,
+        decision_order=p["decision_order"] or None,
+        min_separation=p["min_separation"] if p["min_separation"] >= 0 else None))

@@ -5,7 +5,7 @@ Loading and validation live in ``scenario.loader``; random scenarios in ``scenar
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Optional
 
 ORDER_CHOICES = ("id", "waves")   # decision_order (world.order)
@@ -93,6 +93,28 @@ class Scenario:
     min_separation: float = DEFAULT_MIN_SEPARATION   # [cells] closest two UAVs may pass in the air (world.separation)
     decision_order: str = "id"       # who decides first each step: "id" | "waves" (world.order)
     ground: Optional[GroundFrame] = None   # the grid on the ground (a map file's), for the bridges
+
+    def with_overrides(self, seed: Optional[int] = None, max_steps: Optional[int] = None,
+                       decision_order: Optional[str] = None,
+                       min_separation: Optional[float] = None) -> "Scenario":
+        """This scenario with the run's overrides (None: keep the scenario's), as the simulator
+        node's parameters, a launch file's arguments and ``uav-coverage run`` give them: the
+        one place that decides what an override changes. ValueError names a bad value."""
+        changes: dict = {}
+        if seed is not None:
+            changes["seed"] = int(seed)
+        if max_steps is not None:
+            if int(max_steps) < 1:
+                raise ValueError(f"max_steps must be at least 1, got {max_steps}")
+            changes["max_steps"] = int(max_steps)
+        if decision_order is not None:
+            if decision_order not in ORDER_CHOICES:
+                raise ValueError(f"decision_order must be one of {', '.join(ORDER_CHOICES)}, "
+                                 f"got {decision_order!r}")
+            changes["decision_order"] = decision_order
+        if min_separation is not None:
+            changes["min_separation"] = float(min_separation)
+        return replace(self, **changes) if changes else self
 
     def to_dict(self) -> dict:
         """The scenario as the YAML mapping that ``scenario.loader`` reads back."""

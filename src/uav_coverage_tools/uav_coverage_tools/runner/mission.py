@@ -6,7 +6,6 @@ The runners import this, never the CLI; ``cli.cmd_run`` imports it too and turns
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 from pathlib import Path
 from typing import Optional
@@ -37,14 +36,8 @@ def load_mission_scenario(path, seed: Optional[int] = None, max_steps: Optional[
         scenario = load_scenario(path)
     except ValueError as e:  # ScenarioError names the field and the reason
         raise MissionInputError(str(e)) from None
-    changes = {}
-    if seed is not None:
-        changes["seed"] = seed
-    if max_steps is not None:
-        changes["max_steps"] = max_steps
-    if decision_order is not None:
-        changes["decision_order"] = decision_order
-    return dataclasses.replace(scenario, **changes) if changes else scenario
+    return scenario.with_overrides(seed=seed, max_steps=max_steps,
+                                   decision_order=decision_order)
 
 
 def load(args):
