@@ -10,7 +10,7 @@ from uav_coverage_core.planners.registry import planner_names
 from uav_coverage_core.world.order import ORDER_CHOICES
 from ..runner.mission import (ARRIVAL_TIMEOUT_S, MissionInputError,  # noqa: F401 (re-exported)
                               load_mission_scenario, report_line, teacher_line)
-from .hosts_args import HOSTS_HELP, add_host_arguments, check_host_arguments, hosts_mission
+from .hosts_args import HOSTS_HELP, add_host_arguments, check_host_arguments
 from uav_coverage_core.swarm_rules import DEADLINE_RANGE_S, mission_uav_ids
 from .errors import CliError
 
@@ -345,31 +345,9 @@ def handle(args: argparse.Namespace) -> int:
         raise CliError("--chaining waves: the live teacher's prompt lists every move chosen "
                        "before it, so --policy llm needs strict chaining (drop the flag)")
     if args.ros:
-        run_checks.check_ros_policy(args.policy)   # an offline teacher: refused here
-        run_checks.check_domain_env()
-        run_checks.check_ros_limits(scenario, args.policy, bool(args.mavlink))
-        if args.policy == LLM_POLICY:
-            make_llm_teacher(args)   # the same clear errors (key, model, URL) before any node
-        try:
-            from ..runner import ros_mission
-            from ..runner.ros_run import run_ros_mission
-        except ModuleNotFoundError as e:
-            if e.name == "uav_coverage_tools.runner.ros_mission":
-                raise CliError("--ros needs uav_coverage_tools.runner.ros_mission, which this "
-                               "build does not have; run without --ros for a headless mission"
-                               ) from None
-            raise CliError(f"--ros cannot start: missing module {e.name!r} "
-                           "(is the ROS environment installed? try `make setup`)") from None
-        if args.policy == LLM_POLICY and not getattr(ros_mission, "SUPPORTS_TEACHER", False):
-            raise CliError("--ros --policy llm needs the teacher node in the ROS mission "
-                           "runner, which this build does not have: fly it headless (no "
-                           "--ros), or run `ros2 run llm_teacher_node teacher_node` beside "
-                           "the simulator")
-        _out_dir(args.out)
-        args.loaded_scenario = scenario  # validated, with --seed / --max-steps applied
-        # --hosts netns: the runner flies the mission hosts_mission makes (it imports no hosts/)
-        status = run_ros_mission(args, wrap=lambda m, say: hosts_mission(m, args, say))
-        return status if isinstance(status, int) else 0
+        from .run_ros import fly_ros
+
+        return fly_ros(args, scenario)
     from uav_coverage_core.planners.registry import make_planner
 
     teacher = make_llm_teacher(args)

@@ -40,14 +40,6 @@ def load_mission_scenario(path, seed: Optional[int] = None, max_steps: Optional[
                                    decision_order=decision_order)
 
 
-def load(args):
-    """``load_mission_scenario`` of parsed ``run`` arguments (``scenario``, ``seed``,
-    ``max_steps``, ``decision_order``)."""
-    return load_mission_scenario(args.scenario, getattr(args, "seed", None),
-                                 getattr(args, "max_steps", None),
-                                 getattr(args, "decision_order", None))
-
-
 def teacher_line(t: dict) -> str:
     """One line of a mission's teacher sums (``teacher.factory.teacher_report``)."""
     b = t.get("backend") or {}

@@ -51,7 +51,6 @@ from .ros_processes import (DOMAIN_IDS, LOCK_DIR, Domain, NodeProcess,  # noqa: 
                             RosMissionError, node_command, pick_domain, ros_value, signals_raise,
                             stop_processes)
 
-SUPPORTS_TEACHER = True        # --ros --policy llm runs the teacher node
 TEACHER_POLICY = "llm"
 EXPERT_DEADLINE_S = 1.0        # [s] the simulator's round deadline, built-in expert teacher
 NETWORK_DECISION_S = 60.0      # [s] per UAV and round, gemini / openai teachers

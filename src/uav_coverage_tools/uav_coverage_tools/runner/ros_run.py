@@ -1,9 +1,10 @@
-"""The ``uav-coverage run --ros`` flow: the ``RosMission`` of the CLI's arguments, flown under
+"""The ``uav-coverage run --ros`` flow: the ``RosMission`` of the run's options, flown under
 the ``--out`` folder's lock, its bag read back into ``summary.json`` and the pictures.
 
-``runner.ros_mission`` owns the processes of one mission; this module turns the parsed
-arguments into one (``mission_of``), runs it with a progress bar (``run_ros_mission``) and
-writes the outputs. The CLI (``cli/cmd_run.py``) calls ``run_ros_mission`` and nothing else.
+``runner.ros_mission`` owns the processes of one mission; this module turns the typed
+options (``runner.ros_options.RosRunOptions``, which the CLI builds) into one (``mission_of``),
+runs it with a progress bar (``run_ros_mission``) and writes the outputs. The CLI
+(``cli/run_ros.py``) calls ``run_ros_mission`` and nothing else.
 """
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from pathlib import Path
 
 from uav_coverage_core.swarm_rules import mission_uav_ids
 
+from .ros_options import RosRunOptions, TeacherOptions
 from .ros_mission import (TEACHER_BAGS, TEACHER_POLICY, RosMission, RosMissionError,
                           mission_timeout_s, signals_raise, teacher_deadlines)
 
@@ -26,82 +28,82 @@ def _replace_bag(bag: Path) -> None:
         shutil.rmtree(bag)
 
 
-def mission_of(args, flown: Path, out: Path, ids: tuple[int, ...]) -> RosMission:
-    """The ``RosMission`` of the ``run --ros`` arguments: policy nodes, or the teacher node
-    for ``--policy llm`` (backend, model, URL, cache, deadlines), and the MAVLink bridges."""
+def mission_of(opts: RosRunOptions, flown: Path, out: Path,
+               ids: tuple[int, ...]) -> RosMission:
+    """The ``RosMission`` of ``opts``: policy nodes, or the teacher node for ``--policy llm``
+    (backend, model, URL, cache, deadlines), and the MAVLink bridges."""
     extra: dict = {}
-    if args.policy == TEACHER_POLICY:
-        backend = getattr(args, "llm_backend", None) or "gemini"
-        deadline, budget = teacher_deadlines(backend, len(ids))
-        teacher = {"backend": backend, "bag_dir": str(out / TEACHER_BAGS),
+    if opts.policy == TEACHER_POLICY:
+        t = opts.teacher or TeacherOptions()
+        deadline, budget = teacher_deadlines(t.backend, len(ids))
+        teacher = {"backend": t.backend, "bag_dir": str(out / TEACHER_BAGS),
                    "decision_budget_s": float(budget)}
-        for key, flag in (("model", "llm_model"), ("base_url", "llm_base_url")):
-            if getattr(args, flag, None):
-                teacher[key] = str(getattr(args, flag))
-        if getattr(args, "llm_cache", None):
-            teacher["cache_dir"] = str(Path(args.llm_cache).expanduser().resolve())
+        if t.model:
+            teacher["model"] = str(t.model)
+        if t.base_url:
+            teacher["base_url"] = str(t.base_url)
+        if t.cache_dir:
+            teacher["cache_dir"] = str(Path(t.cache_dir).expanduser().resolve())
         extra = {"teacher_params": teacher, "deadline_s": deadline}
-    if getattr(args, "intent_deadline", None) is not None:   # run --intent-deadline S
-        extra["deadline_s"] = float(args.intent_deadline)
+    if opts.intent_deadline_s is not None:   # run --intent-deadline S
+        extra["deadline_s"] = float(opts.intent_deadline_s)
         if "teacher_params" in extra:     # every UAV's decision still fits in one round
             budget = round(0.9 * extra["deadline_s"] / max(len(ids), 1), 3)
             extra["teacher_params"]["decision_budget_s"] = float(
                 min(extra["teacher_params"]["decision_budget_s"], max(budget, 0.1)))
-    if getattr(args, "step_period", None) is not None:      # run --step-period S
-        extra["step_period_s"] = float(args.step_period)
-    if getattr(args, "mavlink", None):
-        extra.update(mavlink=args.mavlink, mavlink_params=getattr(args, "mavlink_params", {}),
-                     bridge_linger_s=float(getattr(args, "mavlink_linger", None) or 0.0))
-        if getattr(args, "wait_for_arrival", None):
+    if opts.step_period_s is not None:      # run --step-period S
+        extra["step_period_s"] = float(opts.step_period_s)
+    if opts.mavlink:
+        extra.update(mavlink=opts.mavlink, mavlink_params=dict(opts.mavlink_params),
+                     bridge_linger_s=float(opts.mavlink_linger_s))
+        if opts.wait_for_arrival:
             from .mission import ARRIVAL_TIMEOUT_S
             extra.setdefault("sim_params", {}).update(wait_for_arrival=True,
                                                       arrival_timeout_s=ARRIVAL_TIMEOUT_S)
-    if getattr(args, "student_model", None):   # the file run_checks.check_student loaded
-        extra["policy_params"] = {"model_path": str(args.student_model)}
-    if getattr(args, "chaining", None):      # run --chaining strict|waves
-        extra.setdefault("sim_params", {})["chaining"] = str(args.chaining)
-    return RosMission(flown, out, policy=args.policy, uav_ids=ids,
-                      record_values=bool(getattr(args, "record_values", False)), **extra)
+    if opts.student_model:   # the file run_checks.check_student loaded
+        extra["policy_params"] = {"model_path": str(opts.student_model)}
+    if opts.chaining:      # run --chaining strict|waves
+        extra.setdefault("sim_params", {})["chaining"] = str(opts.chaining)
+    return RosMission(flown, out, policy=opts.policy, uav_ids=ids,
+                      record_values=bool(opts.record_values), **extra)
 
 
-def run_ros_mission(args, wrap=None) -> int:
-    """``_fly(args, wrap)`` holding the ``--out`` folder's lock (``ros_guard.OutLock``): a second
+def run_ros_mission(opts: RosRunOptions, wrap=None) -> int:
+    """``_fly(opts, wrap)`` holding the ``--out`` folder's lock (``ros_guard.OutLock``): a second
     run into the same folder is refused with one line, exit 2."""
     from .ros_guard import OutLock, OutLockBusy
     try:
-        lock = OutLock(Path(args.out)).acquire()
+        lock = OutLock(Path(opts.out)).acquire()
     except OutLockBusy as e:
         print(f"uav-coverage run --ros: error: {e}", file=sys.stderr)
         return 2
     with lock:
-        return _fly(args, wrap)
+        return _fly(opts, wrap)
 
 
-def _fly(args, wrap=None) -> int:
-    """The ``uav-coverage run --ros`` handler (``args``: scenario, policy, out, seed,
-    max_steps, quiet; llm_backend, llm_model, llm_base_url, llm_cache for --policy llm;
-    mavlink, mavlink_params, mavlink_linger, wait_for_arrival; ``wrap(mission, say)``, if
-    given, returns the mission to fly instead). Returns the exit status: 0
+def _fly(opts: RosRunOptions, wrap=None) -> int:
+    """The ``uav-coverage run --ros`` handler (``wrap(mission, say)``, if given, returns the
+    mission to fly instead: the CLI's --hosts netns). Returns the exit status: 0
     when the mission ran (whether or not it reached tau), 1 when it could not run."""
-    from .mission import load, report_line, teacher_line
+    from .mission import report_line, teacher_line
     from uav_coverage_core.scenario.loader import save_scenario
     from uav_coverage_core.workspace import WorkspaceError
     from .headless import write_outputs
     from .ros_summary import summary_from_bag
 
-    scenario = getattr(args, "loaded_scenario", None) or load(args)   # overrides applied
-    out = Path(args.out)
+    scenario = opts.scenario
+    out = Path(opts.out)
     out.mkdir(parents=True, exist_ok=True)
     for old_bag in (out / "bag", out / TEACHER_BAGS):
         _replace_bag(old_bag)
     flown = save_scenario(scenario, out / "scenario.yaml")
     ids = mission_uav_ids(scenario)
-    mission = mission_of(args, Path(flown).resolve(), out.resolve(), tuple(ids))
+    mission = mission_of(opts, Path(flown).resolve(), out.resolve(), tuple(ids))
     bar = None
-    if not getattr(args, "quiet", False):
+    if not opts.quiet:
         from tqdm import tqdm
 
-        bar = tqdm(total=scenario.max_steps, unit="step", desc=f"ros {args.policy} "
+        bar = tqdm(total=scenario.max_steps, unit="step", desc=f"ros {opts.policy} "
                    f"{scenario.name}", file=sys.stderr, dynamic_ncols=True)
 
     def progress(st: dict) -> None:
@@ -137,7 +139,7 @@ def _fly(args, wrap=None) -> int:
     from .ros_recorder import merge_parts
     recorder = merge_parts(mission)        # parts of a restarted recorder -> one bag
     try:
-        data = summary_from_bag(mission.bag_dir, scenario, args.policy, wall_s=wall_s)
+        data = summary_from_bag(mission.bag_dir, scenario, opts.policy, wall_s=wall_s)
     except ValueError as e:        # a bag with no state to read (one line, not a traceback)
         print(f"uav-coverage run --ros: error: {e} (logs: {out / 'logs'})", file=sys.stderr)
         return 1
@@ -163,8 +165,8 @@ def _fly(args, wrap=None) -> int:
             "connection:=")) for u, argv in mission.bridges}
     if mission.teacher_params is not None:
         data["teacher"] = _teacher_costs(mission.teacher_bag_dir)
-    if getattr(args, "student_model", None):
-        data["model"] = args.student_model       # every policy node loaded this file
+    if opts.student_model:
+        data["model"] = opts.student_model       # every policy node loaded this file
     paths = write_outputs(data, out, flown=tracks)
     print(report_line(data))
     if data.get("flight"):
