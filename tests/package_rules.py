@@ -64,7 +64,9 @@ def imports_of(path: Path, package: str, src: Path = SRC) -> dict[str, bool]:
 
 
 def package_files(package: str, src: Path = SRC) -> list[Path]:
-    files = [p for p in (src / package).rglob("*.py") if p.name != "setup.py"]
+    """The package's modules: the files under src/<pkg>/<pkg>/ (not setup.py, not a build
+    folder a pip install left)."""
+    files = list((src / package / package).rglob("*.py"))
     assert files, f"no Python files under src/{package}"
     return files
 

@@ -7,6 +7,7 @@ the student flies headless; torch, the LLM SDKs, matplotlib and the tools must n
 importable there.
 """
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -93,10 +94,18 @@ def drone(tmp_path_factory):
     wanted = [f"{PIP_OF_KEY[k]}=={p[PIP_OF_KEY[k].lower()]}" for k in sorted(keys & set(PIP_OF_KEY))]
     run(pip + ["-r", str(ROOT / "requirements" / "ros.txt"), f"setuptools=={p['setuptools']}",
                *wanted])
+    # copies, so pip's in-tree build leaves nothing in src/; the model the node installs
+    copies = venv.parent / "src"
+    for pkg in DRONE_PACKAGES:
+        shutil.copytree(SRC / pkg, copies / pkg, ignore=shutil.ignore_patterns(
+            "build", "*.egg-info", "__pycache__"))
+    (copies.parent / "models").mkdir()
+    shutil.copy(ROOT / "models" / "student.onnx", copies.parent / "models" / "student.onnx")
     # the onboard library with its own install_requires; the ROS packages as colcon would
-    run(pip + ["--no-build-isolation", "-c", str(constraints), str(SRC / "uav_coverage_core")])
-    run(pip + ["--no-build-isolation", "--no-deps", str(SRC / "uav_coverage_ros"),
-               str(SRC / "uav_policy_node")])
+    run(pip + ["--no-build-isolation", "-c", str(constraints), str(copies / "uav_coverage_core")])
+    run(pip + ["--no-build-isolation", "--no-deps", str(copies / "uav_coverage_ros"),
+               str(copies / "uav_policy_node")])
+    assert (venv / "share" / "uav_policy_node" / "models" / "student.onnx").is_file()
     # `ros2 run` looks in <prefix>/lib/<pkg>/ (colcon's setup.cfg place); pip put it in bin/
     (venv / "lib" / "uav_policy_node").mkdir(exist_ok=True)
     (venv / "lib" / "uav_policy_node" / "policy_node").symlink_to(venv / "bin" / "policy_node")
