@@ -11,7 +11,7 @@ from uav_coverage_tools.cli.run_checks import check_ros_policy
 from uav_coverage_core.planners.base import blocked_cells, choose
 from uav_coverage_core.planners.expert import ExpertPlanner
 from uav_coverage_core.planners.registry import make_planner, planner_names
-from uav_coverage_core.planners.rollout import RolloutPlanner, scenario_threshold
+from uav_coverage_core.planners.rollout import BASE_KIND, RolloutPlanner, scenario_threshold
 from uav_coverage_tools.runner.collect import CollectConfig, collect, episode_dir
 from uav_coverage_tools.runner.headless import audit, run_mission
 from uav_coverage_core.scenario.model import Scenario, UavSpec
@@ -88,7 +88,7 @@ def test_the_expert_picks_rollout_is_the_experts_own_flight(sc):
     """The model is exact here: rolling the expert's own first pick out to the end gives the
     steps the expert flies in the real world (Table III row 1 at seed 0 reaches tau = 0.99 with
     exactly 594 of 600 cells: the state carries tau as float32, 0.99000001)."""
-    expert = run_mission(sc, ExpertPlanner())
+    expert = run_mission(sc, ExpertPlanner(plan_kind=BASE_KIND))   # the rollout's base
     planner = RolloutPlanner(k=3, horizon=None)
     planner.reset(sc.seed)
     snap = snapshot_roundtrip(World(sc).snapshot())
@@ -120,7 +120,7 @@ def test_never_slower_than_the_expert_with_whole_mission_rollouts(seed, radii, o
 
     planner.score = spy
     result = run_mission(sc, planner)
-    expert = run_mission(sc, ExpertPlanner())
+    expert = run_mission(sc, ExpertPlanner(plan_kind=BASE_KIND))   # the rollout's base
     assert len(chain) > 5 and sum(audit(result).values()) == 0
     assert all(chosen <= pick for _, pick, chosen in chain)
     for (t0, _, chosen), (t1, pick, _) in zip(chain, chain[1:]):

@@ -35,19 +35,25 @@ import numpy as np
 
 from ..world.grid import Cell, chebyshev, footprint_slices
 from ..world.snapshot import Snapshot
-from .base import ActionValues, Planner, blocked_cells
+from .base import ActionValues, Planner, blocked_cells, decide_one
 from .expert_lanes import make_plan
 from .expert_regions import arrival_steps, detour, region_masks
 from .expert_partition import Rect, rect_count
+from .fly_ahead import fly
 from ..world.reach import UNREACHABLE, cover_field
-from .greedy import box_counts, summed_area
+from .greedy import GreedyPlanner, box_counts, summed_area
 
 
 # lanes: rectangles swept in lanes (``expert_lanes``); regions: shares of the move graph covered
-# nearest first (``expert_regions``); auto: regions where the walls lengthen the way to what is
-# left by more than DETOUR_REGIONS (``expert_regions.detour``: mazes), lanes elsewhere
-PLAN_KINDS = ("auto", "lanes", "regions")
+# nearest first (``expert_regions``); nearest: no plan, every UAV makes for the nearest
+# uncovered cells nobody else sweeps; greedy: the greedy planner's moves (``flown`` only);
+# auto: regions where the walls lengthen the way to what is
+# left by more than DETOUR_REGIONS (``expert_regions.detour``: mazes), lanes elsewhere; flown:
+# the fastest of FLOWN_KINDS, each flown whole from the snapshot (``fly_ahead``)
+PLAN_KINDS = ("flown", "auto", "lanes", "regions", "nearest")
+FLOWN_KINDS = ("lanes", "regions", "nearest", "greedy")   # in this order: a tie keeps the first
 DETOUR_REGIONS = 1.3
+FLIGHT_LIMIT = 1000      # [steps] the first flight of ``flown`` stops here at the latest
 
 
 def step_rate(r: int) -> int:
@@ -81,6 +87,7 @@ class _State:
     step: int
     covered: np.ndarray
     epoch: int = 0                  # the snapshot's plan_epoch when the plan was made
+    kind: str = ""                  # the plan's kind (PLAN_KINDS; ``flown``: the one chosen)
 
 
 @dataclass
@@ -107,7 +114,7 @@ class ExpertPlanner(Planner):
     name = "expert"
 
     def __init__(self, off_route_factor: int = 2, track_advice: bool = True,
-                 plan_search: Optional[dict] = None, plan_kind: str = "auto"):
+                 plan_search: Optional[dict] = None, plan_kind: str = "flown"):
         if plan_kind not in PLAN_KINDS:
             raise ValueError(f"plan_kind must be one of {PLAN_KINDS}, got {plan_kind!r}")
         self.plan_kind = plan_kind
@@ -126,6 +133,7 @@ class ExpertPlanner(Planner):
         self.plans_made = 0
         self.last_plan_kind = ""
         self.last_replan_reason = ""
+        self.last_flights: dict[str, tuple[int, int]] = {}   # ``flown``: kind -> (steps, missing)
 
     def fork(self) -> "ExpertPlanner":
         """An independent copy that goes on from this plan and this step (the rollout teacher,
@@ -145,6 +153,12 @@ class ExpertPlanner(Planner):
     def _new_plan(self, snap: Snapshot, uncovered: np.ndarray) -> dict[int, _Track]:
         pos, radii = [a.cell for a in snap.agents], [a.radius for a in snap.agents]
         kind, t = self.plan_kind, None
+        if kind == "flown":
+            kind = self._flown_kind(snap)
+        if kind in ("nearest", "greedy"):
+            self.last_plan_kind = kind
+            self.plans_made += 1
+            return {a.id: _Track(a.radius, None, [], 0, a.cell, 0, a.cell) for a in snap.agents}
         if kind == "auto":
             t = arrival_steps(snap.free, pos, radii)
             kind = "regions" if detour(snap.free, uncovered, pos, radii, t) > DETOUR_REGIONS \
@@ -161,6 +175,22 @@ class ExpertPlanner(Planner):
         self.plans_made += 1
         return {a.id: _Track(a.radius, plan.regions[k], plan.routes[k], 0, a.cell, 0, a.cell)
                 for k, a in enumerate(snap.agents)}
+
+    def _flown_kind(self, snap: Snapshot) -> str:
+        """The kind of ``FLOWN_KINDS`` whose expert flies the team from ``snap`` to tau in the
+        fewest steps (``fly_ahead.fly``; a flight stops once it is no faster than the best so
+        far, and one that missed tau loses to any that reached it: fewest cells missing)."""
+        best_kind, best = FLOWN_KINDS[0], None
+        self.last_flights = {}
+        for kind in FLOWN_KINDS:
+            twin = GreedyPlanner() if kind == "greedy" else ExpertPlanner(
+                self.off_route_factor, self.track_advice, self.plan_search, plan_kind=kind)
+            limit = snap.step + (best[1] if best is not None and best[0] == 0 else FLIGHT_LIMIT)
+            steps, missing = fly(snap, twin, limit)
+            self.last_flights[kind] = (steps, missing)
+            if best is None or (missing, steps) < best:
+                best_kind, best = kind, (missing, steps)
+        return best_kind
 
     def _valid(self, st: Optional[_State], snap: Snapshot) -> bool:
         if st is None:
@@ -227,7 +257,7 @@ class ExpertPlanner(Planner):
         st = self._state
         if not self._valid(st, snap) or not self._advance(st, snap, uncovered):
             st = _State(self._key(snap), self._new_plan(snap, uncovered), snap.step, snap.covered.copy(),
-                        snap.plan_epoch)
+                        snap.plan_epoch, self.last_plan_kind)
             self._advance(st, snap, uncovered)
         st.step, st.covered = snap.step, snap.covered.copy()
         self._state = st
@@ -307,6 +337,13 @@ class ExpertPlanner(Planner):
             d = snap.cover_steps(r).at(cells)    # nothing of its own to help with within reach
         return np.where(d < 0, 0, d).astype(float)
 
+    _greedy = GreedyPlanner()       # the moves of a ``greedy`` plan (stateless)
+
+    def _greedy_plan(self, snap: Snapshot) -> bool:
+        """The plan for ``snap`` (checked or made) is the greedy planner's."""
+        self._prepare(snap)
+        return self._state.kind == "greedy"
+
     def prepare(self, snap: Snapshot, uav_id: int) -> None:
         """The plan checked, advanced or made for ``snap`` (claims do not change it)."""
         self._prepare(snap)
@@ -315,8 +352,8 @@ class ExpertPlanner(Planner):
         """``J`` [steps] of each of ``snap.actions(uav_id)`` against the plan (checked or made
         for ``snap`` first); the earlier UAVs' claims do not change it."""
         cells = snap.actions(uav_id)
-        if not cells:
-            return np.zeros(0)
+        if not cells or self._greedy_plan(snap):
+            return np.zeros(len(cells))
         ctx = self._prepare(snap)
         return self._cost(ctx, uav_id, cells, self._radius(snap, uav_id))
 
@@ -357,6 +394,8 @@ class ExpertPlanner(Planner):
         cells = snap.actions(uav_id)
         if not cells:
             return snap.agent(uav_id).cell
+        if self._greedy_plan(snap):
+            return decide_one(self._greedy, snap, uav_id, claimed).cell
         _, _, values, _, free_k = self._values(snap, uav_id, claimed, cells)
         return cells[free_k[int(np.argmax(values[free_k]))]] if free_k else snap.agent(uav_id).cell
 
@@ -364,6 +403,11 @@ class ExpertPlanner(Planner):
         cells = snap.actions(uav_id)
         if not cells:
             return ActionValues(uav_id, (), (), (), self.name)
+        if self._greedy_plan(snap):
+            g = self._greedy.score(snap, uav_id, claimed)
+            return ActionValues(uav_id, g.cells, g.scores,
+                                tuple(f"greedy flight (fastest of {', '.join(FLOWN_KINDS)}): {r}"
+                                      for r in g.reasons), self.name)
         gains, cost, values, blocked, free_k = self._values(snap, uav_id, claimed, cells)
         rate = float(step_rate(self._radius(snap, uav_id)))
         track = self._state.tracks[uav_id]

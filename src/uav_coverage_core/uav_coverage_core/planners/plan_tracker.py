@@ -42,7 +42,9 @@ class PlanTracker:
     """The lane plan across one mission; ``costs`` per decision (see the module docstring)."""
 
     def __init__(self):
-        self._expert = ExpertPlanner(track_advice=False)
+        # the plan the shipped students were trained on (the detour rule): a node makes it in
+        # milliseconds, and their plan_steps feature is its J
+        self._expert = ExpertPlanner(track_advice=False, plan_kind="auto")
 
     def reset(self) -> None:
         """Forget the plan (a new mission)."""

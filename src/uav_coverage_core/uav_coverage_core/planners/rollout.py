@@ -43,12 +43,12 @@ from __future__ import annotations
 import math
 from typing import Optional
 
-import numpy as np
 
-from ..world.grid import Cell, footprint_slices
-from ..world.snapshot import AgentView, Snapshot
+from ..world.grid import Cell
+from ..world.snapshot import Snapshot
 from .base import ActionValues, Planner, blocked_cells
 from .expert import ExpertPlanner
+from .fly_ahead import RolloutWorld, scenario_threshold  # noqa: F401 (re-exported)
 
 DEFAULT_K = 8            # candidates rolled out per decision
 DEFAULT_HORIZON = 60     # [steps] a rollout flies at most (Table III missions: all of it)
@@ -56,67 +56,13 @@ DEFAULT_REPLAN = False   # True: also roll each candidate out with a new plan at
 DEFAULT_BUDGET = None    # UAV decisions a rollout may take: horizon <= budget // UAVs
 DEFAULT_PLANS = True     # the partition settings chosen by whole flights at the first decision
 DEFAULT_MIN_Q = 0.0      # roll out only candidates the expert scores at least this (its pick always)
+BASE_KIND = "auto"       # the base expert's plan kind: the detour rule (a rollout replans often; flown
+                         # would fly every kind whole at each of its plans)
 # ``plans``: the partition settings (``expert_lanes.make_plan``) whose whole expert flights are
 # compared at the first decision; the best becomes the base expert (the default first: ties)
 PLAN_VARIANTS = ({}, {"efficiency": 0.5}, {"efficiency": 0.7}, {"efficiency": 0.9},
                  {"efficiency": 1.0}, {"cut_candidates": 8, "budget": 400})
 TIE_WEIGHT = 0.5         # < 1: the shortfall-area tie-break never outweighs one step
-
-
-def scenario_threshold(tau: float) -> float:
-    """The scenario's tau from a snapshot's (the state message carries it as float32, e.g.
-    0.99 as 0.99000001): the shortest decimal with the same float32, so that C >= tau is
-    tested as the world tests it."""
-    for digits in range(1, 10):
-        t = round(float(tau), digits)
-        if np.float32(t) == np.float32(tau):
-            return t
-    return float(tau)
-
-
-class RolloutWorld:
-    """The team flown ahead from ``snap`` (the model of the module docstring): cells, the
-    covered map and the step; ``apply`` moves every UAV at once and marks the footprints."""
-
-    def __init__(self, snap: Snapshot):
-        self.snap0 = snap
-        self.step = snap.step
-        self.free = ~snap.obstacles
-        self.covered = snap.covered.copy()
-        self.cells = {a.id: a.cell for a in snap.agents}
-        self.radii = {a.id: a.radius for a in snap.agents}
-        n_free = int(np.count_nonzero(self.free))
-        tau = scenario_threshold(snap.threshold)
-        # the fewest covered free cells with C >= tau, as the world tests it (count / free)
-        need = math.ceil(tau * n_free)
-        while need > 0 and (need - 1) / max(n_free, 1) >= tau:
-            need -= 1
-        while need < n_free and need / max(n_free, 1) < tau:
-            need += 1
-        self.need = need
-        self.count = int(np.count_nonzero(self.covered & self.free))
-
-    @property
-    def shortfall(self) -> int:
-        """Covered free cells still missing for tau (0: reached)."""
-        return max(0, self.need - self.count)
-
-    def snapshot(self) -> Snapshot:
-        s = self.snap0
-        agents = tuple(AgentView(a.id, self.cells[a.id], a.radius, (self.cells[a.id],))
-                       for a in s.agents)
-        return Snapshot(self.step, s.width, s.height, s.threshold, s.obstacles,
-                        self.covered.copy(), agents, (), s.plan_epoch, s.min_separation)
-
-    def apply(self, moves: dict[int, Cell]) -> None:
-        w, h = self.snap0.width, self.snap0.height
-        for i, c in moves.items():
-            self.cells[i] = (int(c[0]), int(c[1]))
-            sl = footprint_slices(self.cells[i], self.radii[i], w, h)
-            cov = self.covered[sl]
-            cov |= self.free[sl]
-        self.step += 1
-        self.count = int(np.count_nonzero(self.covered & self.free))
 
 
 def _plan_left(expert: ExpertPlanner) -> int:
@@ -155,14 +101,14 @@ class RolloutPlanner(Planner):
         if not 0.0 <= float(min_q) <= 100.0:
             raise ValueError(f"min_q must be a Q value in [0, 100], got {min_q}")
         self.min_q = float(min_q)
-        self.base = ExpertPlanner()
+        self.base = ExpertPlanner(plan_kind=BASE_KIND)
         self._replan_at: Optional[int] = None   # the step at which the base plans anew
         self.rollouts = 0           # rollouts flown since reset
         self.rollout_steps = 0      # team steps flown in them
         self.last: dict = {}        # the last score's rollouts: {"expert": .., "chosen": ..}
 
     def reset(self, seed: int = 0) -> None:
-        self.base = ExpertPlanner()
+        self.base = ExpertPlanner(plan_kind=BASE_KIND)
         self.plan_choice = {}
         self._replan_at = None
         self.rollouts = self.rollout_steps = 0
@@ -173,10 +119,10 @@ class RolloutPlanner(Planner):
             self.base.reset()
             self._replan_at = None
         if self.plans and self.base._state is None:   # noqa: SLF001 - no plan yet
-            flown = [(self.rollout(snap, ExpertPlanner(plan_search=v), {})[0], i)
+            flown = [(self.rollout(snap, ExpertPlanner(plan_search=v, plan_kind=BASE_KIND), {})[0], i)
                      for i, v in enumerate(PLAN_VARIANTS)]
             self.plan_choice = PLAN_VARIANTS[min(flown)[1]]
-            self.base = ExpertPlanner(plan_search=self.plan_choice)
+            self.base = ExpertPlanner(plan_search=self.plan_choice, plan_kind=BASE_KIND)
 
     def prepare(self, snap: Snapshot, uav_id: int) -> None:
         self._sync(snap)
