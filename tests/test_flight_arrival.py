@@ -1,6 +1,8 @@
 """Arrival that fits the vehicle, and a vehicle that cannot hold its cell (issue 24): the
 bridge core against the multicopter vehicle model on UDP 127.0.0.1 (real pymavlink both
-ways), and the arrival window on its own with noisy reports."""
+ways), and the arrival window on its own with noisy reports. The core and the vehicle run in
+lock-step simulated time (``mavlink_harness``: ``make_core(lockstep=True)``, the vehicle not
+started): seeded, each flight is the same flight on a loaded machine as on an idle one."""
 import math
 import random
 import re
@@ -16,7 +18,7 @@ from uav_mavlink_bridge.vehicle_sim import VehicleSim
 def _vehicle(autopilot="ardupilot", params=None, **kw):
     kw.setdefault("position_hz", 10.0)
     return VehicleSim(0, autopilot, model="multicopter", params={**SAFE[autopilot], **(params or {})},
-                      **kw).start()
+                      **kw)          # not started: run() advances it in simulated time
 
 
 def _noisy(rng, centre, sigma, n):
@@ -81,7 +83,7 @@ def test_the_tolerance_is_the_vehicles_own_radius_at_most_half_a_cell(autopilot,
     peer = _vehicle(autopilot)
     logs = []
     try:
-        core = make_core(peer, logs)
+        core = make_core(peer, logs, lockstep=True)
         feed = PathFeed([(0, 0), (1, 0)], period_s=0.5)
         assert run(core, lambda: flown(core, (1, 0)), 40, feed), (core.phase, logs[-5:])
         assert core.tolerance_m == pytest.approx(want)
@@ -97,7 +99,8 @@ def test_no_radius_answer_keeps_arrival_tolerance_m():
     del peer.params["WPNAV_RADIUS"]           # a firmware without it: not answered
     logs = []
     try:
-        core = make_core(peer, logs, arrival_tolerance_m=1.5, command_timeout_s=0.1)
+        core = make_core(peer, logs, lockstep=True, arrival_tolerance_m=1.5,
+                         command_timeout_s=0.1)
         assert run(core, lambda: any("not answered" in t for _, t in logs), 20,
                    PathFeed([(0, 0)]))
         assert core.tolerance_m == 1.5
@@ -113,7 +116,7 @@ def test_a_vehicle_in_wind_it_cannot_fly_is_landed_and_reported_with_the_wind():
     peer = _vehicle(gust=2.4, gps_noise=1.0, seed=4)
     logs = []
     try:
-        core = make_core(peer, logs)
+        core = make_core(peer, logs, lockstep=True)
         path = [(0, 0), (1, 1)]
         feed = PathFeed(path, period_s=0.5)
         assert run(core, lambda: flown(core, path[-1]), 40, feed), (core.phase, logs[-5:])
@@ -139,7 +142,7 @@ def test_a_vehicle_that_holds_8_mps_with_gusts_and_2_m_noise_is_not_landed():
     peer = _vehicle(gust=1.6, gps_noise=2.0, seed=5, wind=(0.0, 8.0))
     logs = []
     try:
-        core = make_core(peer, logs)
+        core = make_core(peer, logs, lockstep=True)
         path = [(0, 0), (1, 0), (1, 1)]
         feed = PathFeed(path, period_s=2.0)
         assert run(core, lambda: flown(core, path[-1]), 40, feed), (core.phase, logs[-5:])
@@ -158,7 +161,7 @@ def test_a_vehicle_held_off_its_cell_by_the_wind_is_never_arrived():
     world, which credits only on arrived_step, never credits it)."""
     peer = _vehicle(gps_noise=1.0, seed=6, params={"PSC_VELXY_I": 0.0, "PSC_VELXY_P": 1.0})
     try:
-        core = make_core(peer, hold_limit_m=0.0)
+        core = make_core(peer, lockstep=True, hold_limit_m=0.0)
         path = [(0, 0)] + [(1, 0)] * 12
         feed = PathFeed(path, period_s=2.0)
         assert run(core, lambda: flown(core, (1, 0)) and core.latest[0] >= 2, 40, feed)

@@ -4,8 +4,6 @@ the mission protocol (both ways), the parameter protocol; and ``send_garbage()``
 """
 from __future__ import annotations
 
-import time
-
 from pymavlink.dialects.v20 import ardupilotmega as M
 
 from . import mav_params as mp
@@ -14,7 +12,7 @@ from .vehicle_model import COPTER, PX4, sphere_destination
 
 class PacketHandlers:
     def _handle(self, m) -> None:
-        kind, now = m.get_type(), time.monotonic()
+        kind, now = m.get_type(), self.clock()
         if kind == "HEARTBEAT":
             self.heartbeats_in.append(now)
             mygcs = int(self.params.get("SYSID_MYGCS", [255])[0])

@@ -31,8 +31,14 @@ It listens (``udpin``) on ``port``, learns the GCS's address from its first data
   link one way (what arrives while ``cut_in`` is recorded in ``cut_arrivals``, not handled);
   ``ack_drops[command] = n`` withholds the next n acks of a command; ``send_garbage()``.
 Everything it receives is recorded (``rx_log``, ``setpoints``, ``commands``, ``modes``,
-``param_sets``) with ``time.monotonic()`` stamps; ``readonly`` names parameters a PARAM_SET
+``param_sets``) with ``clock()`` stamps; ``readonly`` names parameters a PARAM_SET
 leaves unchanged (the PARAM_VALUE answer then carries the old value).
+
+Two ways to run it: ``start()``, a thread of its own on ``time.monotonic()`` (what the console
+script and the ROS tests do), or lock-step in simulated time, no thread: ``advance(now)``
+reads what has arrived, flies the model from the last ``advance`` to ``now`` and sends what is
+due, every stamp being ``now`` (a test drives it and the bridge core tick by tick, so that a
+loaded machine changes nothing: ``tests/mavlink_harness.py``).
 """
 from __future__ import annotations
 
@@ -110,6 +116,10 @@ class VehicleSim(PacketHandlers):
         self.track: list[tuple[float, float, float, float]] = []   # (t, lat, lon, alt) reports
         self.mission_uploads, self.acks_resent, self.requests_sent = 0, 0, 0
         self.dropped_in = self.dropped_out = self.garbage_sent = self.received = 0
+        self.clock = time.monotonic                            # what stamps everything
+        self.datagrams_in = self.datagrams_out = 0             # read from / written to the socket
+        self.t_hb = self.t_pos = 0.0                           # [s] the last heartbeat, position
+        self.t_fly = None                                      # [s] the model flown up to
         self.stop_flag = threading.Event()
         self.thread = threading.Thread(target=self._run, daemon=True, name=f"vehicle{port}")
 
@@ -188,6 +198,7 @@ class VehicleSim(PacketHandlers):
             self.dropped_out += 1
             return
         self.sock.sendto(buf, self.gcs)
+        self.datagrams_out += 1
 
     def custom_mode(self) -> int:
         if self.autopilot == "ardupilot":
@@ -202,7 +213,7 @@ class VehicleSim(PacketHandlers):
             mode = "LAND" if self.autopilot == "ardupilot" else "HOLD"
         if mode != self.mode:
             self.mode = mode
-            self.modes.append((time.monotonic() if now is None else now, mode))
+            self.modes.append((self.clock() if now is None else now, mode))
         b = self.body
         b.climb = 0.0
         self.rtl_stage = None
@@ -230,45 +241,65 @@ class VehicleSim(PacketHandlers):
         return float(self.params["RTL_RETURN_ALT"][0])
 
     def _run(self) -> None:
-        t_hb = t_pos = 0.0
-        last = time.monotonic()
         while not self.stop_flag.is_set():
             try:
                 r, _, _ = select.select([self.sock], [], [], 0.005)
             except (OSError, ValueError):
                 return
             if r:
-                try:
-                    data, addr = self.sock.recvfrom(65535)
-                except OSError:
-                    continue
-                self._datagram(data, addr)
-            now = time.monotonic()
-            with self.lock:
-                self._fly(now - last, now)
-                last = now
-                if self.heartbeats and now - t_hb >= 1.0:
-                    t_hb = now
-                    if self.gcs is not None and not self.cut_out:
-                        self.hb_out_t = now
-                    self._send_wind()
-                    armed = M.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0
-                    self._out(self.mav.heartbeat_encode(
-                        M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_ARDUPILOTMEGA if self.autopilot ==
-                        "ardupilot" else M.MAV_AUTOPILOT_PX4,
-                        M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | armed, self.custom_mode(),
-                        M.MAV_STATE_ACTIVE))
-                if self.position_hz > 0 and now - t_pos >= 1.0 / self.position_hz:
-                    t_pos = now
-                    self._send_position(now)
-                if self.rx is not None and now >= self.rx["deadline"]:
-                    self._rx_timeout(now)
+                self._receive()
+            self._cycle(time.monotonic())
+
+    def advance(self, now: float, expect: int | None = None, wait_s: float = 2.0) -> None:
+        """Lock-step (no thread): handle every datagram that has arrived, at least ``expect``
+        of them in all (waiting up to ``wait_s`` of wall time for the ones on their way, so
+        nothing the peer sent before this step is left for the next), then fly the model up
+        to ``now`` [s, simulated] and send what is due; every stamp is ``now``."""
+        self.clock = lambda: now
+        deadline = time.monotonic() + wait_s
+        while True:
+            short = expect is not None and self.datagrams_in < expect
+            wait = max(0.0, deadline - time.monotonic()) if short else 0.0
+            r, _, _ = select.select([self.sock], [], [], wait)
+            if not r:
+                break
+            self._receive()
+        self._cycle(now)
+
+    def _receive(self) -> None:
+        try:
+            data, addr = self.sock.recvfrom(65535)
+        except OSError:
+            return
+        self.datagrams_in += 1
+        self._datagram(data, addr)
+
+    def _cycle(self, now: float) -> None:
+        with self.lock:
+            self._fly(0.0 if self.t_fly is None else now - self.t_fly, now)
+            self.t_fly = now
+            if self.heartbeats and now - self.t_hb >= 1.0:
+                self.t_hb = now
+                if self.gcs is not None and not self.cut_out:
+                    self.hb_out_t = now
+                self._send_wind(now)
+                armed = M.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0
+                self._out(self.mav.heartbeat_encode(
+                    M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_ARDUPILOTMEGA if self.autopilot ==
+                    "ardupilot" else M.MAV_AUTOPILOT_PX4,
+                    M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | armed, self.custom_mode(),
+                    M.MAV_STATE_ACTIVE))
+            if self.position_hz > 0 and now - self.t_pos >= 1.0 / self.position_hz:
+                self.t_pos = now
+                self._send_position(now)
+            if self.rx is not None and now >= self.rx["deadline"]:
+                self._rx_timeout(now)
 
     def _datagram(self, data: bytes, addr) -> None:
         self.gcs = self.gcs or addr
         if self.cut_in:
             msgs = self.parser.parse_buffer(data) or []
-            now = time.monotonic()
+            now = self.clock()
             self.cut_arrivals += [(now, m.get_type()) for m in msgs]
             return
         if self.drop and self.rng.random() < self.drop:
@@ -277,7 +308,7 @@ class VehicleSim(PacketHandlers):
         for m in self.parser.parse_buffer(data) or []:
             if m.get_type() != "BAD_DATA":
                 self.received += 1
-                self.rx_log.append((time.monotonic(), m.get_type()))
+                self.rx_log.append((self.clock(), m.get_type()))
                 with self.lock:
                     self._handle(m)
 
@@ -320,7 +351,7 @@ class VehicleSim(PacketHandlers):
             self.mission_index += 1
         self.mission_index = None
 
-    def _send_wind(self) -> None:
+    def _send_wind(self, now: float) -> None:
         """The vehicle's wind estimate (the air it is in): WIND (the direction it comes from)
         as ArduPilot, WIND_COV (the velocity of the air, NED) as PX4."""
         wn, we = self.body.air()
@@ -328,7 +359,7 @@ class VehicleSim(PacketHandlers):
             frm = math.degrees(math.atan2(-we, -wn)) % 360.0
             self._out(self.mav.wind_encode(frm, math.hypot(wn, we), 0.0))
         else:
-            self._out(self.mav.wind_cov_encode(int(time.monotonic() * 1e6), wn, we, 0.0, 0.5,
+            self._out(self.mav.wind_cov_encode(int(now * 1e6), wn, we, 0.0, 0.5,
                                                0.5, self.body.pos[2], 1.0, 1.0))
 
     def _send_position(self, now: float) -> None:
