@@ -126,13 +126,9 @@ class HoldWatch:
         while len(self.dist) > 1 and self.dist[1][0] <= t - self.window_s:
             self.dist.popleft()
 
-    def receding(self, span_s: float = 1.0, gain_m: float = 0.3) -> bool:
-        """Whether the distance grew by ``gain_m`` over the last ``span_s`` (watched samples)."""
-        if len(self.dist) < 2 or self.dist[-1][0] - self.dist[0][0] < span_s:
-            return False
-        t1, d1 = self.dist[-1]
-        d0 = next(d for t, d in reversed(self.dist) if t <= t1 - span_s)
-        return d1 - d0 >= gain_m
+    def watching(self, t: float) -> bool:
+        """Whether ``t`` [s] is past the first ``window_s`` after the target was set."""
+        return self.since is None or t >= self.since + self.window_s
 
     def carried_away(self) -> bool:
         if len(self.dist) < 3:

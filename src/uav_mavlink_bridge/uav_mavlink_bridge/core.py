@@ -29,7 +29,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from .arrival import ArrivalWindow, HoldWatch
 from .commands import CommandQueue, mode_name
 from .config import BridgeConfig
-from .flow import FlightPhases
+from .flow import WIND_KEPT, FlightPhases
 from .geo import GridFrame
 from .link import HEARTBEAT_PERIOD_S, LinkMonitor, MavLink, gcs_heartbeat, is_vehicle_heartbeat
 from .mission import MissionFlow
@@ -96,6 +96,7 @@ class BridgeCore(FlightPhases):
         self.plan: Optional[list] = None       # mission mode: the path to upload
         self.position: Optional[VehiclePosition] = None
         self.position_seq = 0
+        self.velocity: Optional[tuple[float, float]] = None   # [cells/s] reported, grid axes
         self.arrived = False
         self.arrived_step = -1                 # the latest /swarm/state step whose cell is reached
         self.latest = (-1, None)               # (step, cell) of the latest /swarm/state
@@ -115,7 +116,7 @@ class BridgeCore(FlightPhases):
         self.tolerance_m = cfg.arrival_tolerance_m   # [m] arrival: the vehicle's radius once read
         self.window = ArrivalWindow(cfg.arrival_window_s, 3 if cfg.arrival_window_s > 0 else 1)
         self.hold_watch = HoldWatch(cfg.hold_limit_m, cfg.hold_window_s)
-        self.winds: deque = deque(maxlen=10)   # the vehicle's latest wind reports (north, east)
+        self.winds: deque = deque(maxlen=WIND_KEPT)   # the vehicle's wind reports (north, east)
         self.carried_away = ""                 # the line, once the vehicle could not hold
         self.landing_t = 0.0                   # [s] when it began to go down (flow.py)
         self.landing_mode = "LAND"
@@ -266,6 +267,7 @@ class BridgeCore(FlightPhases):
             self.link.stats.unexpected += 1   # not a position: ignored
             return
         fx, fy = self.frame.geodetic_to_grid(msg.lat * 1e-7, msg.lon * 1e-7)
+        self.velocity = self.frame.local_to_grid(msg.vy * 0.01, msg.vx * 0.01)   # [cells/s]
         self._position(fx, fy, msg.relative_alt * 1e-3, now)
 
     def _on_local_position(self, msg, now: float) -> None:
@@ -276,6 +278,8 @@ class BridgeCore(FlightPhases):
             self.link.stats.unexpected += 1   # not a position: ignored
             return
         fx, fy = self.frame.ned_to_grid(float(msg.x), float(msg.y), self.sp.ned_origin)
+        v = (float(msg.vy), float(msg.vx))
+        self.velocity = self.frame.local_to_grid(*v) if all(map(math.isfinite, v)) else None
         self._position(fx, fy, -float(msg.z), now)
 
     def _on_origin(self, msg, now: float) -> None:
@@ -305,14 +309,20 @@ class BridgeCore(FlightPhases):
         if math.isfinite(n) and math.isfinite(e) and math.hypot(n, e) < 200:
             self.winds.append((n, e))
 
+    def wind_ne(self, last: int = 1) -> Optional[tuple[float, float]]:
+        """The mean (north, east) [m/s] of the vehicle's ``last`` wind reports (None: none)."""
+        if not self.winds:
+            return None
+        ws = list(self.winds)[-last:]
+        return sum(w[0] for w in ws) / len(ws), sum(w[1] for w in ws) / len(ws)
+
     def wind(self, mean: bool = False, last: int = 10) -> Optional[tuple[float, float]]:
         """The vehicle's latest wind report (``mean``: the mean of its ``last`` ones): (speed
         [m/s], the direction it comes from [deg]), or None when it sent none."""
-        if not self.winds:
+        ne = self.wind_ne(last if mean else 1)
+        if ne is None:
             return None
-        ws = list(self.winds)[-last:] if mean else [self.winds[-1]]
-        n, e = sum(w[0] for w in ws) / len(ws), sum(w[1] for w in ws) / len(ws)
-        return math.hypot(n, e), math.degrees(math.atan2(-e, -n)) % 360.0
+        return math.hypot(*ne), math.degrees(math.atan2(-ne[1], -ne[0])) % 360.0
 
     def _on_statustext(self, msg, now: float) -> None:
         self.log("info", f"vehicle: {msg.text}")

@@ -14,6 +14,8 @@ commands, phase, target, ...), documented there.
 """
 from __future__ import annotations
 
+import math
+
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from .arrival import RadiusRead
@@ -25,8 +27,16 @@ PX4_PRESTREAM_S = 1.0        # [s] setpoints streamed before asking for OFFBOARD
 CLIMB_FRACTION = 0.9         # [-] of altitude_m: the take-off counts as done
 CLIMB_TIMEOUT_S = 30.0
 LOW_ALT_M = 2.0              # [m] a vehicle that cannot hold goes down to this first
-LOW_TIMEOUT_S = 15.0         # [s] ... or for this long, then LAND / RTL
-WIND_REPORTS = 5             # the vehicle's wind reports (1 Hz) averaged for wind_limit_mps       # [s] fly on after this even below it (targets carry the altitude)
+LOW_TIMEOUT_S = 30.0         # [s] ... and back over it (or this long after), then LAND / RTL
+BACK_M = 2.0                 # [m] back over its cell: this close (or the arrival tolerance)
+WIND_REPORTS = 5             # the vehicle's wind reports (1 Hz) averaged, carried off its cell
+WIND_SUSTAINED = 20          # ... averaged, on its cell (as PX4's COM_WIND_MAX)
+WIND_KEPT = 30               # ... kept
+CARRIED_MPS = 0.5            # [m/s] moving away from its cell this fast: carried off
+DESCENT_MPS = 3.0            # [m/s] about the descent to LOW_ALT_M (ramps included)
+DETECT_S = 1.0               # [s] ... plus the command's way to the vehicle
+DRIFT_GAIN = 2.5             # [-] the gust goes on while it goes down: the drift speed grows
+FENCE_ROOM_M = 1.0           # [m] a landing vehicle stays this far inside the geofence
 ORIGIN_REQUEST_PERIOD_S = 1.0
 
 
@@ -97,15 +107,50 @@ class FlightPhases:
         half = 0.5 * fence.margin_m / fence.cell_size_m
         return not (x0 + half <= p[0] <= x1 - half and y0 + half <= p[1] <= y1 - half)
 
+    def _away_mps(self, p) -> float:
+        """[m/s] the vehicle's reported ground speed away from its target (its velocity along
+        target -> vehicle; negative: flying back)."""
+        v, t = self.velocity, self.target
+        dx, dy = p[0] - t[0], p[1] - t[1]
+        n = math.hypot(dx, dy)
+        if v is None or n < 1e-9:
+            return 0.0
+        return (v[0] * dx + v[1] * dy) / n * self.cfg.cell_size_m
+
+    def _to_fence_m(self, p, d) -> float:
+        """[m] from grid point ``p`` along grid direction ``d`` to the geofence (inf: none)."""
+        fence, n = self.sp.fence, math.hypot(*d)
+        if fence is None or n < 1e-9:
+            return math.inf
+        x0, x1, y0, y1 = fence.bounds
+        t = math.inf
+        for q, u, lo, hi in ((p[0], d[0] / n, x0, x1), (p[1], d[1] / n, y0, y1)):
+            if abs(u) > 1e-9:
+                t = min(t, ((hi if u > 0 else lo) - q) / u)
+        return max(t, 0.0) * fence.cell_size_m
+
+    def _drift_m(self, away_mps: float) -> float:
+        """[m] how far a vehicle carried off at ``away_mps`` goes on while it gets down out of
+        the wind (the descent to LOW_ALT_M + 1 at about DESCENT_MPS, the gust going on)."""
+        alt = self.position.alt_m if self.position else self.cfg.altitude_m
+        down_s = max(0.0, alt - LOW_ALT_M - 1.0) / DESCENT_MPS + DETECT_S
+        return DRIFT_GAIN * max(away_mps, 0.0) * down_s
+
     def _watch_hold(self, now: float) -> None:
-        """A vehicle carried away from the target it holds (``arrival.HoldWatch``) is landed
-        (or, with failsafe_action rtl, brought home) by its autopilot's own mode, the wind it
-        met named in one line; the UAV leaves the mission (event ``cannot_hold``). So is one
-        off its target and already past half the geofence's margin (the wind takes it out),
-        and one off its cell (past the arrival tolerance), moving away from it (0.3 m in the
-        last second, after the first window) and whose last 5 wind reports average above
-        ``wind_limit_mps`` (as PX4's COM_WIND_MAX: it lands before it is carried far).
-        Watched from the climb on (the take-off cell is a target too)."""
+        """A vehicle that cannot hold its target is landed (or, with failsafe_action rtl,
+        brought home) by its autopilot's own mode, the wind it met named in one line; the UAV
+        leaves the mission (event ``cannot_hold``). Watched from the climb on (the take-off
+        cell is a target too); first rule that holds:
+        * the wind: its last WIND_SUSTAINED wind reports average above ``wind_limit_mps`` (as
+          PX4's COM_WIND_MAX): it lands on its cell before a gust carries it off;
+        * the fence: off its cell (past the arrival tolerance), carried away from it
+          (``_away_mps`` above CARRIED_MPS) and the drift it would still make while going
+          down (``_drift_m``) takes it within FENCE_ROOM_M of the geofence; or off its target
+          by ``hold_limit_m`` and already past half the geofence margin;
+        * gusts: off its cell, carried away from it and its last WIND_REPORTS wind reports
+          average above ``wind_limit_mps``;
+        * carried away: farther than ``hold_limit_m`` and farther all through
+          ``hold_window_s`` (``arrival.HoldWatch``)."""
         if (self.cfg.hold_limit_m <= 0 or self.cfg.mode != "guided" or self.target is None
                 or self.phase not in ("climbing", "flying") or self.carried_away):
             return
@@ -113,15 +158,24 @@ class FlightPhases:
         p = mean[:2] if mean is not None else (self.position.fx, self.position.fy)
         d = self.frame.horizontal_distance_m(p, self.target)
         self.hold_watch.add(now, d)
+        limit = self.cfg.wind_limit_mps
         why = "carried farther for {self.cfg.hold_window_s:g} s"
         strong = self.wind(mean=True, last=WIND_REPORTS)
-        if self._near_fence(p) and d > self.cfg.hold_limit_m:
+        steady = self.wind(mean=True, last=WIND_SUSTAINED)
+        away = self._away_mps(p) if self.hold_watch.watching(now) else 0.0
+        off = d > self.tolerance_m and away > CARRIED_MPS
+        v = self.velocity or (0.0, 0.0)
+        if limit > 0 and len(self.winds) >= WIND_SUSTAINED and steady[0] > limit:
+            why = (f"its last {WIND_SUSTAINED} wind reports average {steady[0]:.1f} m/s, above "
+                   f"wind_limit_mps = {limit:g}")
+        elif off and self._to_fence_m(p, v) < self._drift_m(away) + FENCE_ROOM_M:
+            why = (f"carried off at {away:.1f} m/s toward the geofence {self._to_fence_m(p, v):.1f}"
+                   f" m away (another {self._drift_m(away):.1f} m while going down)")
+        elif self._near_fence(p) and d > self.cfg.hold_limit_m:
             why = "past half the geofence margin"
-        elif (self.cfg.wind_limit_mps > 0 and len(self.winds) >= WIND_REPORTS
-              and strong[0] > self.cfg.wind_limit_mps and d > self.tolerance_m
-              and self.hold_watch.receding()):
+        elif off and limit > 0 and len(self.winds) >= WIND_REPORTS and strong[0] > limit:
             why = (f"its last {WIND_REPORTS} wind reports average {strong[0]:.1f} m/s, above "
-                   f"wind_limit_mps = {self.cfg.wind_limit_mps:g}")
+                   f"wind_limit_mps = {limit:g}")
         elif not self.hold_watch.carried_away():
             return
         why = why.format(self=self)
@@ -146,7 +200,10 @@ class FlightPhases:
     def _landing_step(self, now: float) -> None:
         """After ``cannot_hold``: once low (or after LOW_TIMEOUT_S) the autopilot's mode."""
         low = self.position is not None and self.position.alt_m <= LOW_ALT_M + 1.0
-        if not low and now - self.landing_t < LOW_TIMEOUT_S:
+        mean = self.window.mean()
+        back = mean is not None and self.frame.horizontal_distance_m(
+            mean[:2], self.target) <= max(self.tolerance_m, BACK_M)
+        if not (low and back) and now - self.landing_t < LOW_TIMEOUT_S:
             return
         self.phase = "holding"
         self.arrived = False

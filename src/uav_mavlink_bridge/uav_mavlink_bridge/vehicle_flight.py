@@ -16,7 +16,9 @@ Controller (horizontal; ArduPilot AC_PosControl / PX4 mc_pos_control in outline,
 Airframe: quadratic drag on the air-relative velocity, its coefficient set so that at
 ``tilt_max`` the vehicle holds against ``air_max`` [m/s] of wind and no more (a stronger wind
 carries it away, however the controller tries). Vertical: a plain speed / acceleration limited
-approach (``climb`` [m/s], 0: ``speed``), no wind.
+approach (``climb`` [m/s], 0: ``speed``), no wind; ``descend`` (LAND): down at ``climb``
+whatever the height estimate says, as the firmware's land controller flies a descent rate (a
+height estimate off by the GNSS error does not hold it hovering over the ground).
 Wind: ``wind`` (north, east) [m/s] at 10 m, a log profile below (roughness 0.03 m, short
 grass), plus gusts (``Gusts``: a first-order random process per axis, standard deviation
 ``sigma`` [m/s], correlation time 3 s). GNSS (``GnssError``): a random walk of the position
@@ -139,6 +141,7 @@ class Body:
     pos: list = field(default_factory=lambda: [0.0, 0.0, 0.0])
     vel: list = field(default_factory=lambda: [0.0, 0.0, 0.0])
     goal: object = None
+    descend: bool = False
 
     def __post_init__(self):
         self.rng = random.Random(self.seed)
@@ -224,6 +227,8 @@ class Body:
             climb = self.climb if self.climb > 0 else self.speed
             vz_want = math.copysign(min(climb, math.sqrt(2.0 * self.accel * abs(dz)),
                                         self.pos_p * abs(dz) * 2.0), dz)
+            if self.descend:
+                vz_want = -climb
         thrust = _clip(thrust, self.tilt_acc())
         rel = [self.vel[0] - air[0], self.vel[1] - air[1]]
         k, r = self.drag_k(), _norm(rel)

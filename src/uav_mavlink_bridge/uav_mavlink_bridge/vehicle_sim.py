@@ -215,7 +215,7 @@ class VehicleSim(PacketHandlers):
             self.mode = mode
             self.modes.append((self.clock() if now is None else now, mode))
         b = self.body
-        b.climb = 0.0
+        b.climb, b.descend = 0.0, mode == "LAND"
         self.rtl_stage = None
         if mode in DRIFTING:
             b.goal = None
@@ -326,6 +326,7 @@ class VehicleSim(PacketHandlers):
         if self.mode == "RTL" and self.rtl_stage == "return" and b.goal is not None:
             if math.hypot(*b.estimate[:2]) < 0.3:
                 self.rtl_stage, b.goal, b.climb = "land", [0.0, 0.0, TOUCHDOWN_M], self._land_speed()
+                b.descend = True
         airborne = self.armed and (b.pos[2] > 0.0 or (b.goal is not None and b.goal[2] > 0.0))
         b.step(dt, airborne)
         if self.armed and self.mode == "LAND" or self.rtl_stage == "land":

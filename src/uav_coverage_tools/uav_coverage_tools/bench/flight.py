@@ -49,7 +49,7 @@ uavs:
 COLUMNS = ("mission", "policy", "wind [m/s]", "GNSS [m]", "UAVs", "steps", "reached",
            "steps / calm", "flight [s]", "max pos. error [m]", "timeouts", "lagging", "drifts",
            "credited unreached", "all viol.", "closest approach [m]", "landed (wind)",
-           "ended", "outside fence [m]", "wall [s]")
+           "ended", "outside fence [m]", "ended outside [m]", "wall [s]")
 WINDS = (0.0, 2.0, 5.0, 8.0, 12.0)        # [m/s] steady wind at 10 m
 NOISES = (0.0, 1.0, 2.0)                  # [m] GNSS error, standard deviation per axis
 POLICIES = ("greedy", "student")
@@ -148,6 +148,7 @@ def fly(scenario: Path, out: Path, speed: float, policy: str = "greedy", wind: f
     ends = vehicle_ends(out / "logs")
     grid = s.get("grid") or {}
     width, height = grid.get("width"), grid.get("height")
+    tracks, cell_m = run_tracks(out), float(f.get("cell_size_m") or 5.0)
     if width is None:
         from uav_coverage_core.scenario.loader import load_scenario
 
@@ -163,8 +164,9 @@ def fly(scenario: Path, out: Path, speed: float, policy: str = "greedy", wind: f
             "violations": sum(v.values()), "closest_approach_m": f.get("closest_approach_m"),
             "landed_in_wind": landed_lines(out / "logs"),
             "ends": {str(u): list(e) for u, e in sorted(ends.items())},
-            "outside_fence_m": outside_fence_m(run_tracks(out), width, height,
-                                               float(f.get("cell_size_m") or 5.0)),
+            "outside_fence_m": outside_fence_m(tracks, width, height, cell_m),
+            "ended_outside_m": outside_fence_m({u: tr[-1:] for u, tr in tracks.items()}, width,
+                                               height, cell_m),
             "wall_s": round(wall, 1), "speed_mps": speed, "out": str(out)}
 
 
@@ -186,7 +188,7 @@ def row(m: dict) -> list:
                    m["flight_time_s"], m["max_position_error_m"], m["arrival_timeouts"],
                    m["lagging"], m["drifts"], m["credited_unreached"], m["violations"],
                    m["closest_approach_m"], len(m["landed_in_wind"]), ended(m),
-                   m["outside_fence_m"], m["wall_s"]]
+                   m["outside_fence_m"], m.get("ended_outside_m", ""), m["wall_s"]]
 
 
 def line(m: dict) -> str:
@@ -200,7 +202,7 @@ def line(m: dict) -> str:
             f"{m['lagging']}, drifts {m['drifts']}; credited unreached {m['credited_unreached']}; "
             f"violations {m['violations']}, closest approach {m['closest_approach_m']} m; "
             f"landed in wind {len(m['landed_in_wind'])}, ended {ended(m)}, outside the fence "
-            f"{m['outside_fence_m']} m; wall {m['wall_s']} s")
+            f"{m['outside_fence_m']} m (at the end {m.get('ended_outside_m', '?')} m); wall {m['wall_s']} s")
 
 
 def run_flight(out: Path, quick: bool = False, speed: float = 5.0,
