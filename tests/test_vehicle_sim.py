@@ -158,12 +158,12 @@ def test_a_drifting_vehicle_is_seen_off_its_cell_by_the_bridge():
     """Wind stronger than the ideal point mass holds (gain 1/s: 3 m/s settles 3 m downwind,
     past the 2 m arrival tolerance read from WPNAV_RADIUS) and a pilot's push: the bridge's
     position follows the vehicle and 'arrived' drops, so a simulator waiting for arrival sees
-    it lag."""
+    it lag. Lock-step simulated time (``mavlink_harness``): the peer is not started."""
     from mavlink_peer import AutopilotPeer
 
-    peer = AutopilotPeer(0, gain=1.0, accel_mps2=5.0, speed_mps=10.0).start()
+    peer = AutopilotPeer(0, gain=1.0, accel_mps2=5.0, speed_mps=10.0)
     try:
-        core = make_core(peer, hold_limit_m=0.0)     # seen, not landed (the hold watch off)
+        core = make_core(peer, lockstep=True, hold_limit_m=0.0)   # seen, not landed (watch off)
         path = [(0, 0), (1, 0)]
         feed = PathFeed(path, period_s=0.3)            # one feed: the same mission throughout
         assert run(core, lambda: flown(core, path[-1]), 30, feed)
