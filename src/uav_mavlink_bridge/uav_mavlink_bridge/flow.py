@@ -181,7 +181,7 @@ class FlightPhases:
         why = why.format(self=self)
         wind, mean = self.wind(), self.wind(mean=True)
         w = (f"wind {wind[0]:.1f} m/s from {wind[1]:03.0f} deg (the vehicle's estimate; mean "
-             f"of its last {len(self.winds)} reports {mean[0]:.1f} m/s)" if wind
+             f"of its last {min(len(self.winds), 10)} reports {mean[0]:.1f} m/s)" if wind
              else "no wind estimate from the vehicle")
         action = "RTL" if self.cfg.failsafe_action == "rtl" else "LAND"
         line = (f"UAV {self.cfg.uav_id}: cannot hold cell {tuple(self.target)}: {d:.1f} m off "
