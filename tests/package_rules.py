@@ -31,7 +31,7 @@ LAYERS = {
            ("world",),                                     # its rules and the round
            ("features",),
            ("planners",),
-           ("bags", "teacher")),
+           ("bags", "teacher", "consensus")),
     TOOLS: (("runner",),                                   # missions headless and over ROS
             ("hosts", "learning"),                         # netns harness; training
             ("bench",),
