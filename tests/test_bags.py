@@ -269,7 +269,8 @@ def test_writer_generic_api_and_errors(tmp_path):
                                 done=False, steps_to_threshold=-1,
                                 alive=np.array([1], np.uint32), missing=np.array([], np.uint32),
                                 rejected=np.array([], np.uint32), round_time_ms=2.0,
-                                plan_disagreements=0)
+                                plan_disagreements=0, coordination="ground",
+                                state_disagreements=0, resyncs=0, disagreement_rounds=0)
         w.write("/x/status", None, msg, 1_000_000_005)               # a rosbags object
         w.write("/y/status", ts.STATUS_TYPE, store.serialize_cdr(msg, ts.STATUS_TYPE))  # bytes
         with pytest.raises(ValueError, match="not open"):

@@ -13,6 +13,8 @@ set(msg_files
   "msg/Intent.msg"
   "msg/MissionStatus.msg"
   "msg/Rejection.msg"
+  "msg/SwarmEvent.msg"
+  "msg/SwarmSync.msg"
 )
 set(srv_files
   "srv/AddUav.srv"

@@ -16,6 +16,10 @@ from typing import Optional, Union
 
 SIM_DEADLINE_S = 1.0               # [s] the simulator's intent_deadline_s by default
 DEADLINE_RANGE_S = (0.01, 60.0)    # [s] the values the simulator's intent_deadline_s takes
+# [s] the mission's first round waits this long for its first intents (both coordinations):
+# the first decisions are cold and, on a lossy link, the first state or intent may need a
+# resend; seen: every intent of round 1 0.16-0.21 s past a 1 s deadline at 35 ms, 8 % loss
+FIRST_ROUND_DEADLINE_S = 5.0
 
 
 def chain_wait_s(sim_deadline_s: float) -> float:

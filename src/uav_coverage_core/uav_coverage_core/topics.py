@@ -27,3 +27,10 @@ def uav_namespace(uav_id: int) -> str:
 def rejection_topic(uav_id: int) -> str:
     """UAV ``uav_id``'s rejection topic, as a node outside its namespace names it."""
     return f"{uav_namespace(uav_id)}/{REJECTION}"
+
+# onboard coordination (consensus): state sync between drones, and the swarm's events
+# (failures, joins, returns) with the step each applies from
+SYNC_TOPIC = "/swarm/sync"
+EVENTS_TOPIC = "/swarm/events"
+SYNC_TYPE = f"{MSG_PACKAGE}/msg/SwarmSync"
+EVENT_TYPE = f"{MSG_PACKAGE}/msg/SwarmEvent"

@@ -7,6 +7,7 @@ int32 x                     # [grid cell, map frame] chosen cell column
 int32 y                     # [grid cell, map frame] chosen cell row
 uint8 attempt               # [-] 0 for the first decision, k after the k-th rejection
 uint32 plan_fingerprint     # [-] CRC-32 of the onboard lane plan the decision was made on; 0: the backend keeps no plan
+uint32 state_fingerprint    # [-] onboard coordination: CRC-32 of the world replica's state the decision was made on; 0: ground coordination
 string source               # [-] the backend that decided: greedy, random, expert, onnx, gemini, openai, ...
 float32 decision_time_ms    # [ms] wall time the backend took to decide
 ActionValue[] values        # [-] the values of every candidate action; empty on /swarm/intents from drones (they go on /swarm/intent_values)

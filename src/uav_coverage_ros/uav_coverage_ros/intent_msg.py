@@ -13,10 +13,10 @@ from uav_coverage_core.planners.chain import Choice
 
 
 def intent_msg(choice: Choice, uav_id: int, stamp: Time, values: bool = True,
-               plan_fingerprint: int | None = None) -> Intent:
+               plan_fingerprint: int | None = None, state_fingerprint: int = 0) -> Intent:
     """The Intent for ``choice`` of UAV ``uav_id``: the chosen cell, the attempt (capped at the
     field's 255), the fingerprint of the plan decided on (``choice``'s unless given), the
-    backend, the decision time, and with ``values`` every candidate's value (a non-finite
+    backend, the world replica's fingerprint (onboard coordination; 0: ground), the decision time, and with ``values`` every candidate's value (a non-finite
     score goes out as 0: NaN is never sent) with its reason."""
     d = choice.decision
     msg = Intent()
@@ -28,6 +28,7 @@ def intent_msg(choice: Choice, uav_id: int, stamp: Time, values: bool = True,
     msg.attempt = min(choice.attempt, 255)
     fp = choice.plan_fingerprint if plan_fingerprint is None else plan_fingerprint
     msg.plan_fingerprint = int(fp) & 0xFFFFFFFF
+    msg.state_fingerprint = int(state_fingerprint) & 0xFFFFFFFF
     msg.source = d.values.source
     msg.decision_time_ms = float(choice.decision_time_ms)
     if not values:

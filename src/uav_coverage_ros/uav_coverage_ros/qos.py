@@ -24,8 +24,9 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from uav_coverage_core.topics import (INTENT_TOPIC, INTENT_TYPE, INTENT_VALUES_TOPIC,
-                                     STATE_TOPIC, STATES_TYPE, STATUS_TOPIC, STATUS_TYPE)
+from uav_coverage_core.topics import (EVENT_TYPE, EVENTS_TOPIC, INTENT_TOPIC, INTENT_TYPE,
+                                     INTENT_VALUES_TOPIC, STATE_TOPIC, STATES_TYPE,
+                                     STATUS_TOPIC, STATUS_TYPE, SYNC_TOPIC, SYNC_TYPE)
 
 STATE = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                    durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -36,6 +37,14 @@ RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 RECORD = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+# onboard coordination: the drones' intents are kept for late joiners (a drone whose node
+# starts or restarts hears the rounds it missed and knows the swarm is ahead); a volatile
+# reader (the simulator's, the recorder's) still matches this writer
+INTENTS_KEPT = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+SYNC = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+EVENTS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class Published(NamedTuple):
@@ -56,4 +65,6 @@ MISSION_TOPICS: dict[str, Published] = {
     "/occupancy": Published("nav_msgs/msg/OccupancyGrid", LATCHED),
     "/coverage": Published("nav_msgs/msg/OccupancyGrid", LATCHED),
     "/swarm/markers": Published("visualization_msgs/msg/MarkerArray", RELIABLE),
+    SYNC_TOPIC: Published(SYNC_TYPE, SYNC),
+    EVENTS_TOPIC: Published(EVENT_TYPE, EVENTS),
 }

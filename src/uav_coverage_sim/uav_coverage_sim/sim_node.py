@@ -66,6 +66,7 @@ from .flight import FlightWiring, write_json
 from uav_coverage_core.world.lockstep import Round, apply_fail, apply_join, stale_conflict
 from .sim_params import PARAMS, load_world
 from .sim_services import RequestQueue, SimServices
+from .observer_node import choose_node
 
 # QoS (uav_coverage_ros.qos): maps and the state latched (REP-2003) so a late joiner gets them.
 # The mission topics' publishers take their profiles from qos.MISSION_TOPICS (_publisher).
@@ -111,6 +112,10 @@ class SimNode(Node):
         self.attendance = Attendance(self)   # which UAVs have no node deciding for them
         self.prev_rejected: set[int] = set()
         self.deadline = self.create_timer(self.p["intent_deadline_s"], self._on_deadline)
+        # the first round waits longer (swarm_rules.FIRST_ROUND_DEADLINE_S): cold decisions
+        self.first_deadline = self.create_timer(self.p["first_round_deadline_s"],
+                                                self._on_deadline)
+        self.first_deadline.cancel()
         self.prev_disagreements = 0
         self.plan_epoch = 0            # the step every onboard plan was last asked to restart at
         self.deadline.cancel()
@@ -192,7 +197,7 @@ class SimNode(Node):
         if not done:
             self.round = Round(w, self.p["max_retries"])
             self.round.leave_out(nodeless)
-            self.deadline.reset()
+            self._arm_deadline(first=w.step == 0)
         status = messages.mission_status(w, stamp, self.prev_missing, self.prev_rejected,
                                          self.round_time_ms, self.prev_disagreements)
         self.status_pub.publish(status)
@@ -221,7 +226,7 @@ class SimNode(Node):
             return
         verdict = r.offer(k.uav_id, k.step, (k.x, k.y), k.attempt, k.plan_fingerprint)
         if verdict == "accepted" and not r.complete:
-            self.deadline.reset()    # the round waits intent_deadline_s for the next one
+            self._arm_deadline()     # the round waits intent_deadline_s for the next one
         if verdict == "stale":
             self._send_rejection(stale_conflict(k.uav_id, k.step, (k.x, k.y), k.attempt, r.step),
                                  k.step)
@@ -230,8 +235,14 @@ class SimNode(Node):
         if r.complete:
             self._close_phase()
 
+    def _arm_deadline(self, first: bool = False) -> None:
+        self.deadline.cancel()
+        self.first_deadline.cancel()
+        (self.first_deadline if first else self.deadline).reset()
+
     def _on_deadline(self) -> None:
         self.deadline.cancel()
+        self.first_deadline.cancel()
         r = self.round
         if r is None or r.phase == "closed":
             return
@@ -245,11 +256,12 @@ class SimNode(Node):
     def _close_phase(self) -> None:
         r = self.round
         self.deadline.cancel()
+        self.first_deadline.cancel()
         conflicts = r.next_phase(self.world)
         if conflicts:
             for c in conflicts:
                 self._send_rejection(c, r.step)
-            self.deadline.reset()
+            self._arm_deadline()
             return
         if not self.p["wait_for_arrival"] or not self.arrivals.waiting(r.step, r.order):
             self.arrivals.round_closed(r.order, (), 0)
@@ -395,7 +407,7 @@ def main(args=None):
                 rclpy.init(args=args)
                 executor = SingleThreadedExecutor()
                 svc_executor = SingleThreadedExecutor()
-                node = SimNode(requests)
+                node = choose_node(requests, SimNode)
                 services = SimServices(requests,
                                        wait_s=max(30.0, 3 * node.p["intent_deadline_s"]))
                 svc_executor.add_node(services)

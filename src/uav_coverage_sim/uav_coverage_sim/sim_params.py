@@ -10,7 +10,7 @@ import dataclasses
 from pathlib import Path
 
 from uav_coverage_core.planners.waves import RULES
-from uav_coverage_core.swarm_rules import DEADLINE_RANGE_S, SIM_DEADLINE_S
+from uav_coverage_core.swarm_rules import DEADLINE_RANGE_S, FIRST_ROUND_DEADLINE_S, SIM_DEADLINE_S
 from uav_coverage_core.world.world import World
 from uav_coverage_ros.params import Param, ParamError
 
@@ -63,6 +63,13 @@ PARAMS = (
           choices=RULES),
     Param("pack_state", True, "-", "send /swarm/state with bit grids and paths as moves "
           "(false: a byte per cell and index paths, as older versions)"),
+    Param("coordination", "ground", "-", "ground: this node runs every round (the drones wait "
+          "for its state); onboard: every drone applies the rounds itself and this node only "
+          "observes (publishes the state, maps and status from its own replica, sends "
+          "failures and joins as /swarm/events)", choices=("ground", "onboard")),
+    Param("first_round_deadline_s", FIRST_ROUND_DEADLINE_S, "s", "the mission's first round "
+          "waits this long for an intent instead of intent_deadline_s (cold first decisions, "
+          "a first state resent on a lossy link)", *DEADLINE_RANGE_S),
     Param("compress_state", True, "-", "with pack_state: the bit grids and the moves go out "
           "deflated (a third of the bytes on the radio); false: as they are"),
 )

@@ -31,6 +31,7 @@ from uav_coverage_ros.intent_msg import intent_msg
 from uav_coverage_ros.names import INTENT_TOPIC, INTENT_VALUES_TOPIC, REJECTION, STATE_TOPIC
 from uav_coverage_ros.params import Param, ParamError, declare_all
 from uav_coverage_ros.run import run_node
+from uav_coverage_ros import world_params
 
 from .backend import make_backend
 from .watchdog import STATE_TIMEOUT_S, StateWatchdog
@@ -65,6 +66,12 @@ PARAMS = (
           "on /swarm/intent_values (for recording training data; off: less radio)"),
     Param("state_timeout_s", STATE_TIMEOUT_S, "s", "log a warning when no /swarm/state came "
           "for this long during the mission (the node keeps waiting); 0: never", 0.0, 3600.0),
+    Param("wait_for_publishers", 0, "-", "onboard: start the first round only once "
+          "/swarm/intents has this many matched publishers (this node's own included); 0: "
+          "at once", 0, 1000),
+    Param("status_file", "", "path", "onboard: a JSON file of the replica's progress, "
+          "rewritten after every round; empty: none"),
+    *world_params.PARAMS,
 )
 
 # uav_coverage_ros.qos: the latest state only (depth 1), every intent, every rejection.
@@ -89,14 +96,22 @@ class PolicyNode(Node):
         self.chain = IntentChain(self.uav_id, planner, self.p["intent_deadline_s"],
                                  min_separation=sep if sep >= 0 else None)
         self.times_ms: list[float] = []
-        self.intent_pub = self.create_publisher(Intent, INTENT_TOPIC, INTENT_QOS,
+        self.onboard = None
+        intent_qos = INTENT_QOS
+        if self.p["coordination"] == "onboard":
+            from .onboard import Onboard
+
+            self.onboard = Onboard(self)
+            intent_qos = qos.INTENTS_KEPT
+        self.intent_pub = self.create_publisher(Intent, INTENT_TOPIC, intent_qos,
                                                 event_callbacks=NO_PUB_EVENTS)
         self.values_pub = (self.create_publisher(Intent, INTENT_VALUES_TOPIC, INTENT_QOS,
                                                  event_callbacks=NO_PUB_EVENTS)
                            if self.p["publish_values"] else None)
         # raw: only step, id, cell and attempt are read (intent_cdr), not every candidate's value
-        self.create_subscription(Intent, INTENT_TOPIC, self._on_intent, INTENT_QOS, raw=True,
-                                 event_callbacks=NO_SUB_EVENTS)
+        self.intent_sub = self.create_subscription(Intent, INTENT_TOPIC, self._on_intent,
+                                                   intent_qos, raw=True,
+                                                   event_callbacks=NO_SUB_EVENTS)
         self.create_subscription(Rejection, REJECTION, self._on_rejection, REJECT_QOS,
                                  event_callbacks=NO_SUB_EVENTS)
         self.timer = self.create_timer(self.p["intent_deadline_s"], self._on_deadline)
@@ -104,7 +119,7 @@ class PolicyNode(Node):
         self.state_sub = None
         self.gate_t = time.monotonic()
         self.gate = self.create_timer(0.05, self._on_gate)
-        self.watchdog = StateWatchdog(self, self.p["state_timeout_s"])
+        self.watchdog = StateWatchdog(self, 0.0 if self.onboard else self.p["state_timeout_s"])
         model = getattr(planner, "model_path", None)
         self.get_logger().info(f"UAV {self.uav_id}: backend {self.p['backend']}"
                                + (f" (model {model})" if model else "") + ", chain wait "
@@ -114,7 +129,9 @@ class PolicyNode(Node):
         """Subscribe to the states once the intents reach everyone (``wait_for_subscribers``)."""
         n = self.intent_pub.get_subscription_count()
         late = time.monotonic() - self.gate_t >= self.p["start_timeout_s"]
-        if n < self.p["wait_for_subscribers"] and not late:
+        n_pub = self.intent_sub.get_publisher_count()
+        if (n < self.p["wait_for_subscribers"]
+                or n_pub < self.p["wait_for_publishers"]) and not late:
             return
         if n < self.p["wait_for_subscribers"]:
             self.get_logger().warning(f"/swarm/intents has {n} of "
@@ -122,6 +139,9 @@ class PolicyNode(Node):
                                       f"{self.p['start_timeout_s']:g} s; joining anyway")
         self.gate.cancel()
         self.destroy_timer(self.gate)
+        if self.onboard is not None:    # no simulator to wait for: the replica's rounds begin
+            self.onboard.start()
+            return
         self.state_sub = self.create_subscription(AgentStates, STATE_TOPIC, self._on_state,
                                                   STATE_QOS, event_callbacks=NO_SUB_EVENTS)
 
@@ -149,6 +169,8 @@ class PolicyNode(Node):
         if choice is None and self.chain.progressed:
             self.timer.reset()       # an awaited intent came: the wait starts again
         self._publish(choice)
+        if self.onboard is not None:
+            self.onboard.on_intent(k)
 
     def _on_deadline(self) -> None:
         self.timer.cancel()
@@ -175,7 +197,11 @@ class PolicyNode(Node):
             return
         self.timer.cancel()
         stamp = self.get_clock().now().to_msg()
-        self.intent_pub.publish(intent_msg(choice, self.uav_id, stamp, values=False))
+        state_fp = self.onboard.replica.fp if self.onboard is not None else 0
+        self.intent_pub.publish(intent_msg(choice, self.uav_id, stamp, values=False,
+                                           state_fingerprint=state_fp))
+        if self.onboard is not None:
+            self.onboard.offer_own(choice)
         if self.values_pub is not None:
             self.values_pub.publish(intent_msg(choice, self.uav_id, stamp))
         self.times_ms.append(choice.decision_time_ms)

@@ -282,7 +282,8 @@ class MissionBagWriter:
                         attempt=min(int(attempt), 255),
                         source=str(source if source is not None else values.source),
                         decision_time_ms=float(decision_time_ms), values=items,
-                        plan_fingerprint=int(plan_fingerprint) & 0xFFFFFFFF)
+                        plan_fingerprint=int(plan_fingerprint) & 0xFFFFFFFF,
+                        state_fingerprint=0)
         return self.write(topic, INTENT_TYPE, msg, t)
 
     def write_status(self, step: int, coverage: float, threshold: float, *,
@@ -302,5 +303,6 @@ class MissionBagWriter:
             alive=np.asarray(sorted(alive), dtype=np.uint32),
             missing=np.asarray(sorted(missing), dtype=np.uint32),
             rejected=np.asarray(sorted(rejected), dtype=np.uint32),
-            round_time_ms=float(round_time_ms), plan_disagreements=int(plan_disagreements))
+            round_time_ms=float(round_time_ms), plan_disagreements=int(plan_disagreements),
+            coordination="ground", state_disagreements=0, resyncs=0, disagreement_rounds=0)
         return self.write(STATUS_TOPIC, STATUS_TYPE, msg, t)

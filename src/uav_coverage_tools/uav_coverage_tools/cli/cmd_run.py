@@ -149,6 +149,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="--ros: strict, every UAV waits for the intents of all before "
                              "it; waves (the default but for --policy llm), only for those "
                              "whose claims can change its decision: the same moves")
+    parser.add_argument("--coordination", choices=("ground", "onboard"), default=None,
+                        help="--ros: ground (the default), the simulator node runs every "
+                             "round; onboard, every policy node keeps a replica of the world "
+                             "and applies the rounds itself, the ground node only observes "
+                             "(docs/onboard.md)")
     llm = parser.add_argument_group("the live teacher (--policy llm)")
     llm.add_argument("--llm-backend", choices=TEACHER_BACKENDS, default=None,
                      help="who teaches: gemini (default), openai (an OpenAI-compatible "
@@ -341,6 +346,15 @@ def handle(args: argparse.Namespace) -> int:
         raise CliError("--step-period is for --ros runs (the simulator's step_period_s)")
     if getattr(args, "chaining", None) is not None and not args.ros:
         raise CliError("--chaining is for --ros runs (headless, the UAVs decide in order)")
+    if getattr(args, "coordination", None) is not None and not args.ros:
+        raise CliError("--coordination is for --ros runs (headless, one process runs the world)")
+    if getattr(args, "coordination", None) == "onboard" and args.policy == LLM_POLICY:
+        raise CliError("--coordination onboard: the live teacher decides for every UAV from "
+                       "the ground, so --policy llm needs --coordination ground")
+    if getattr(args, "coordination", None) == "onboard" and getattr(args, "wait_for_arrival",
+                                                                    None):
+        raise CliError("--coordination onboard does not wait for the vehicles yet: drop "
+                       "--wait-for-arrival or use --coordination ground")
     if getattr(args, "chaining", None) == "waves" and args.policy == LLM_POLICY:
         raise CliError("--chaining waves: the live teacher's prompt lists every move chosen "
                        "before it, so --policy llm needs strict chaining (drop the flag)")

@@ -150,6 +150,8 @@ class NetnsMission(RosMission):
         speak after the simulator was killed: then the last status (not done)."""
         def over(s: dict) -> bool:
             t = self.script.sim_killed_t if self.script else None
+            if self.coordination == "onboard":   # the drones fly on without the ground
+                t = None
             return bool(s.get("done")) or (t is not None
                                            and time.monotonic() - t > STATE_TIMEOUT_S + 2.0)
         return self.wait_until(over, timeout_s, "end of mission", progress)

@@ -102,6 +102,7 @@ class RosMission:
     warned: set = field(default_factory=set)
     recorder_restarts: list = field(default_factory=list)   # ``ros_recorder``: [{step, ...}]
     logs_cleared: bool = False             # ``clear_logs`` ran for this run
+    coordination: str = "ground"           # onboard: the drones apply the rounds (consensus)
 
     @property
     def bag_dir(self) -> Path:
@@ -161,6 +162,8 @@ class RosMission:
         if self.env is None:
             self.env = self.child_env()
         self.status_path.unlink(missing_ok=True)
+        for uid in self.uav_ids:
+            self.drone_status_path(uid).unlink(missing_ok=True)
         self.flight_path.unlink(missing_ok=True)
         self.clear_logs()
         if self.mavlink == "sim":                    # --mavlink sim: our vehicle model per UAV
@@ -185,9 +188,7 @@ class RosMission:
         for uid, argv in self.bridges:
             self._start_cmd(f"bridge{uid}", argv)
         n_subs += len(self.bridges) + (1 if self.record else 0)
-        # decision waves with the narrowest reach rule the deciders need (planners.waves)
-        rule = rule_for([self.policy if self.teacher_params is None else "llm"])
-        sim = {"chaining": "strict" if rule == STRICT else "waves", "wave_rule": rule,
+        sim = {**self.chain_params(), "coordination": self.coordination,
                "scenario": str(self.scenario_path), "intent_deadline_s": float(self.deadline_s),
                "max_retries": int(self.max_retries), "step_period_s": float(self.step_period_s),
                "linger_s": float(self.linger_s), "status_file": str(self.status_path),
@@ -255,6 +256,28 @@ class RosMission:
                 return -1.0       # the simulator reports the bad file
         return sep
 
+    def chain_params(self) -> dict:
+        """The simulator's chaining and wave rule: decision waves with the narrowest reach
+        rule the deciders need (planners.waves), unless ``sim_params`` names them."""
+        rule = rule_for([self.policy if self.teacher_params is None else "llm"])
+        out = {"chaining": "strict" if rule == STRICT else "waves", "wave_rule": rule}
+        out.update({k: self.sim_params[k] for k in out if k in self.sim_params})
+        return out
+
+    def drone_status_path(self, uid: int) -> Path:
+        """Onboard coordination: UAV ``uid``'s policy node writes its replica's progress here."""
+        return self.out_dir / f"status_uav{int(uid)}.json"
+
+    def onboard_params(self, uid: int) -> dict:
+        """A policy node's parameters under onboard coordination: the world it replicates
+        (the flown scenario file, already with the run's overrides) and the round's rules."""
+        if self.coordination != "onboard":
+            return {}
+        return {"coordination": "onboard", "scenario": str(self.scenario_path),
+                "round_deadline_s": float(self.deadline_s), "max_retries": int(self.max_retries),
+                "wait_for_publishers": len(self.uav_ids),
+                "status_file": str(self.drone_status_path(uid)), **self.chain_params()}
+
     def start_policy(self, uid: int) -> NodeProcess:
         """(Re)start the policy node of UAV ``uid`` in namespace ``/uav<uid>``."""
         wait = (self.chain_wait_s if self.chain_wait_s is not None
@@ -266,7 +289,8 @@ class RosMission:
                   "min_separation": self.min_separation(),
                   # every node shares this host's cores: no work ahead of the UAV whose turn
                   # it is (policy_node's prepare_while_waiting)
-                  "prepare_while_waiting": False, **self.policy_params}
+                  "prepare_while_waiting": False, **self.onboard_params(uid),
+                  **self.policy_params}
         self.killed.discard(f"uav{uid}")
         return self._start(f"uav{uid}", "uav_policy_node", "policy_node",
                            namespace=f"/uav{uid}", params=params)
@@ -282,9 +306,27 @@ class RosMission:
     def status(self) -> Optional[dict]:
         """The simulator's latest status (None before its first step)."""
         try:
-            return json.loads(self.status_path.read_text())
+            status = json.loads(self.status_path.read_text())
         except (OSError, ValueError):
-            return None
+            status = None
+        if self.coordination == "onboard" and "sim" in self.killed:
+            return self.drones_status() or status   # the ground is gone: the drones' view
+        return status
+
+    def drones_status(self) -> Optional[dict]:
+        """Onboard coordination: the most advanced drone's replica status (None: none yet),
+        in the simulator's status fields (``missing``: the UAVs left out)."""
+        best = None
+        for uid in self.uav_ids:
+            try:
+                st = json.loads(self.drone_status_path(uid).read_text())
+            except (OSError, ValueError):
+                continue
+            if best is None or st["step"] > best["step"]:
+                best = st
+        if best is not None:
+            best = {**best, "missing": best.get("absent", []), "rejected": []}
+        return best
 
     def check_nodes(self, status: Optional[dict]) -> None:
         """RosMissionError when the simulator, the recorder, the teacher or a policy node

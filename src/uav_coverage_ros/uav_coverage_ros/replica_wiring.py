@@ -1,0 +1,223 @@
+"""Onboard coordination over ROS: a core ``Replica`` wired to topics and timers.
+
+The policy node (``own`` = its UAV) and the ground observer (``own`` None) both hold one.
+The wiring feeds the replica every intent heard on ``/swarm/intents`` (the node hands them
+over: it subscribes once, raw), expires the round's phases with a timer, asks a peer for its
+state on ``/swarm/sync`` when the replica is out of agreement or behind the swarm, answers
+such requests, and takes ``/swarm/events`` (failures, joins, returns) with the step they
+apply from. What to decide and publish stays with the node: ``on_round`` (a round opened),
+``on_conflict`` (its UAV must decide again), ``on_closed`` (a round closed: applied or held).
+All the rules are the core's (``uav_coverage_core.consensus.replica``).
+"""
+from __future__ import annotations
+
+import time
+from typing import Callable, Optional
+
+from uav_coverage_msgs.msg import SwarmEvent as EventMsg
+from uav_coverage_msgs.msg import SwarmSync
+
+from uav_coverage_core.consensus.replica import FAIL, JOIN, RETURN, Replica, SwarmEvent
+from uav_coverage_core.topics import EVENTS_TOPIC, SYNC_TOPIC
+
+from . import qos
+from .events import NO_PUB_EVENTS, NO_SUB_EVENTS
+
+GROUND = 0xFFFFFFFF          # the observer's id on /swarm/sync
+KINDS = {FAIL: EventMsg.FAIL, JOIN: EventMsg.JOIN, RETURN: EventMsg.RETURN}
+KIND_NAMES = {v: k for k, v in KINDS.items()}
+
+
+def event_msg(e: SwarmEvent) -> EventMsg:
+    m = EventMsg()
+    m.step, m.kind, m.uav_id, m.radius = int(e.step), KINDS[e.kind], int(e.uav_id), int(e.radius)
+    m.has_start = e.start is not None
+    if e.start is not None:
+        m.x, m.y = int(e.start[0]), int(e.start[1])
+    return m
+
+
+class ReplicaWiring:
+    def __init__(self, node, replica: Replica, *, deadline_s: float, first_deadline_s: float,
+                 on_round: Callable[[], None], on_closed: Callable[[object], None],
+                 on_conflict: Callable[[object], None] = lambda c: None):
+        self.node, self.replica = node, replica
+        self.deadline_s, self.first_deadline_s = float(deadline_s), float(first_deadline_s)
+        self.on_round, self.on_closed, self.on_conflict = on_round, on_closed, on_conflict
+        self.me = GROUND if replica.own is None else int(replica.own)
+        self.sync_pub = node.create_publisher(SwarmSync, SYNC_TOPIC, qos.SYNC,
+                                              event_callbacks=NO_PUB_EVENTS)
+        self.event_pub = node.create_publisher(EventMsg, EVENTS_TOPIC, qos.EVENTS,
+                                               event_callbacks=NO_PUB_EVENTS)
+        node.create_subscription(SwarmSync, SYNC_TOPIC, self._on_sync, qos.SYNC,
+                                 event_callbacks=NO_SUB_EVENTS)
+        node.create_subscription(EventMsg, EVENTS_TOPIC, self._on_event, qos.EVENTS,
+                                 event_callbacks=NO_SUB_EVENTS)
+        self.timer = node.create_timer(self.deadline_s, self._on_deadline)
+        self.timer.cancel()
+        self.first_timer = node.create_timer(self.first_deadline_s, self._on_deadline)
+        self.first_timer.cancel()
+        self.later = None              # one-shot: a held round starts again, a sync is retried
+        self.started = False
+        self.accepted = 0              # intents accepted in the open phase
+        self.answered: dict[int, float] = {}   # requester -> monotonic [s] of the last answer
+        self.last_disagreements = 0
+        self.disagreement_rounds = 0
+        self.sync_t = 0.0
+
+    # ------------------------------------------------------------------ rounds
+    def start(self) -> None:
+        if not self.started:
+            self.started = True
+            self._begin()
+
+    def _begin(self) -> None:
+        rep = self.replica
+        if rep.world.done or rep.syncing is not None:
+            return
+        rep.begin()
+        self.accepted = len(rep.round.intents)
+        self._arm(self._first())
+        self.on_round()
+        self._maybe_close()
+
+    def _first(self) -> bool:
+        """The open round is the mission's first (its every phase waits the longer deadline)."""
+        return self.replica.world.step == 0 and not self.replica.resyncs
+
+    def _arm(self, first: bool = False) -> None:
+        """(Re)start the phase's deadline: ``first_deadline_s`` for the mission's first
+        round (a cold start on a lossy link), else ``deadline_s``."""
+        self.timer.cancel()
+        self.first_timer.cancel()
+        (self.first_timer if first else self.timer).reset()
+
+    def offer(self, k) -> str:
+        """An intent heard (``intent_cdr.IntentKey`` with ``state_fingerprint``)."""
+        rep = self.replica
+        verdict = rep.offer(k.uav_id, k.step, (k.x, k.y), k.attempt,
+                            getattr(k, "state_fingerprint", 0), k.plan_fingerprint)
+        if verdict == "accepted":
+            self.accepted += 1
+            if rep.round is not None and not rep.round.complete:
+                self._arm(self._first())
+            self._maybe_close()
+        elif rep.syncing is None and self.started:
+            peer = rep.ahead()
+            if peer is not None:
+                self._request(peer)
+        return verdict
+
+    def _maybe_close(self) -> None:
+        r = self.replica.round
+        if r is not None and r.complete and self.accepted:
+            self._close()
+
+    def _on_deadline(self) -> None:
+        self.timer.cancel()
+        self.first_timer.cancel()
+        if self.replica.round is None:
+            return
+        self.replica.expire()
+        self._close()
+
+    def _close(self) -> None:
+        rep = self.replica
+        self.timer.cancel()
+        self.first_timer.cancel()
+        conflicts, closed = rep.close_phase()
+        if conflicts:
+            self.accepted = 0
+            self._arm()
+            for c in conflicts:
+                if c.uav_id == rep.own:
+                    self.on_conflict(c)
+            return
+        self.last_disagreements = closed.disagreements
+        self.disagreement_rounds += int(closed.disagreements > 0)
+        if closed.need_sync is not None:
+            self._request(closed.need_sync)
+            return
+        self.on_closed(closed)
+        if closed.held:
+            self._once(self.deadline_s, self._begin)
+        else:
+            self._begin()
+
+    def _once(self, delay_s: float, fn) -> None:
+        if self.later is not None:
+            self.node.destroy_timer(self.later)
+
+        def fire():
+            self.node.destroy_timer(self.later)
+            self.later = None
+            fn()
+
+        self.later = self.node.create_timer(max(delay_s, 1e-4), fire)
+
+    # -------------------------------------------------------------------- sync
+    def _request(self, peer: int) -> None:
+        rep = self.replica
+        rep.syncing = int(peer)
+        rep.round = None
+        self.timer.cancel()
+        self.first_timer.cancel()
+        m = SwarmSync()
+        m.kind, m.from_uav, m.to_uav = SwarmSync.REQUEST, self.me, int(peer)
+        m.step, m.fingerprint = int(rep.world.step), int(rep.fp)
+        self.sync_pub.publish(m)
+        self.sync_t = time.monotonic()
+        self.node.get_logger().info(f"step {rep.world.step}: my state differs from the swarm's "
+                                    f"or is behind it; asking UAV {peer} for its state")
+        self._once(max(4 * self.deadline_s, 1.0), self._retry_sync)
+
+    def _retry_sync(self) -> None:
+        rep = self.replica
+        if rep.syncing is None:
+            return
+        peer = rep.ahead()
+        rep.syncing = None
+        if peer is None:
+            peer = rep.agreed(max(rep.heard, default=rep.world.step))[1]
+        if peer is None:
+            self._begin()         # nobody to ask: fly on with the own state
+        else:
+            self._request(peer)
+
+    def _on_sync(self, m: SwarmSync) -> None:
+        rep = self.replica
+        if m.kind == SwarmSync.REQUEST and int(m.to_uav) == self.me:
+            now = time.monotonic()
+            if now - self.answered.get(int(m.from_uav), -1e9) < 0.2:
+                return
+            self.answered[int(m.from_uav)] = now
+            r = SwarmSync()
+            r.kind, r.from_uav, r.to_uav = SwarmSync.STATE, self.me, int(m.from_uav)
+            r.step, r.fingerprint = int(rep.world.step), int(rep.fp or rep.fingerprint())
+            r.state = rep.state_bytes()
+            self.sync_pub.publish(r)
+        elif m.kind == SwarmSync.STATE and int(m.to_uav) == self.me and rep.syncing is not None:
+            try:
+                step = rep.adopt(bytes(m.state))
+            except ValueError as e:
+                self.node.get_logger().warning(f"state from UAV {m.from_uav} refused: {e}")
+                return
+            self.node.get_logger().info(
+                f"took UAV {m.from_uav}'s state at step {step} "
+                f"({(time.monotonic() - self.sync_t) * 1e3:.0f} ms after asking)")
+            ret = rep.return_event()
+            if ret is not None:
+                self.send_event(ret)
+            self._begin()
+
+    # ------------------------------------------------------------------ events
+    def send_event(self, e: SwarmEvent) -> None:
+        self.replica.add_event(e)
+        self.event_pub.publish(event_msg(e))
+
+    def _on_event(self, m: EventMsg) -> None:
+        kind = KIND_NAMES.get(int(m.kind))
+        if kind is None:
+            return
+        start: Optional[tuple] = (int(m.x), int(m.y)) if m.has_start else None
+        self.replica.add_event(SwarmEvent(int(m.step), kind, int(m.uav_id), int(m.radius), start))

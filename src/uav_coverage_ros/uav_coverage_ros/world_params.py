@@ -1,0 +1,64 @@
+"""The parameters of onboard coordination that a world replica is built from, and the world
+they load: a policy node (and the ground observer) starts its replica from the same scenario
+file and overrides as the simulator's ``World`` (``uav_coverage_sim.sim_params``)."""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from uav_coverage_core.planners.waves import RULES
+from uav_coverage_core.swarm_rules import DEADLINE_RANGE_S, FIRST_ROUND_DEADLINE_S, SIM_DEADLINE_S
+from uav_coverage_core.world.world import World
+
+from .params import Param, ParamError
+
+COORDINATION = ("ground", "onboard")
+
+PARAMS = (
+    Param("coordination", "ground", "-", "ground: the simulator node runs every round and "
+          "the node decides on its /swarm/state; onboard: the node keeps a replica of the "
+          "world (scenario, world_seed) and applies every round itself from the swarm's "
+          "intents (uav_coverage_core.consensus)", choices=COORDINATION),
+    Param("scenario", "", "path", "onboard: the scenario YAML file the swarm flies"),
+    Param("world_seed", -1, "-", "onboard: seed of starts and dynamic obstacles; -1: the "
+          "scenario's (the simulator's seed)", -1, 2**31 - 1),
+    Param("max_steps", -1, "steps", "onboard: stop after this many steps; -1: the "
+          "scenario's", -1, 10**6),
+    Param("round_deadline_s", SIM_DEADLINE_S, "s", "onboard: how long a round waits for the "
+          "next intent before the UAVs without one stay (the simulator's intent_deadline_s)",
+          *DEADLINE_RANGE_S),
+    Param("first_round_deadline_s", FIRST_ROUND_DEADLINE_S, "s", "the mission's first round "
+          "waits this long instead (cold first decisions, a first state lost on a lossy "
+          "link)", *DEADLINE_RANGE_S),
+    Param("max_retries", 2, "-", "onboard: re-decisions of a UAV whose intent broke a rule, "
+          "per round; then it stays", 0, 10),
+    Param("chaining", "waves", "-", "onboard: strict or waves (the simulator's chaining)",
+          choices=("strict", "waves")),
+    Param("wave_rule", "greedy", "-", "onboard: the waves' reach rule (the simulator's)",
+          choices=RULES),
+)
+
+
+def load_world(p: dict, min_separation: float = -1.0) -> World:
+    """The world of parameter ``scenario`` with the ``world_seed`` / ``max_steps`` /
+    ``min_separation`` overrides; ParamError naming the parameter."""
+    from uav_coverage_core.scenario.loader import load_scenario
+
+    path = p["scenario"]
+    if not path:
+        raise ParamError("parameter 'scenario' is required with coordination:=onboard: the "
+                         "path of the scenario YAML file the swarm flies")
+    if not Path(path).is_file():
+        raise ParamError(f"parameter 'scenario': no such file {path}")
+    try:
+        scenario = load_scenario(path)
+    except ValueError as e:
+        raise ParamError(f"parameter 'scenario' ({path}) does not validate: {e}") from None
+    changes = {}
+    if p["world_seed"] >= 0:
+        changes["seed"] = p["world_seed"]
+    if p["max_steps"] > 0:
+        changes["max_steps"] = p["max_steps"]
+    if min_separation >= 0:
+        changes["min_separation"] = float(min_separation)
+    return World(dataclasses.replace(scenario, **changes) if changes else scenario)

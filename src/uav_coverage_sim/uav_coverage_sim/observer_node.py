@@ -1,0 +1,197 @@
+"""The ground node under onboard coordination (``coordination:=onboard``): an observer.
+
+Every drone applies the rounds itself (``uav_coverage_core.consensus``); this node keeps a
+replica of its own, fed by the same intents, and publishes from it what the ground shows:
+``/swarm/state`` (for RViz, Foxglove, the recorder and the MAVLink bridges), ``/swarm/status``
+(with the round's state disagreements and the resyncs seen), ``/occupancy``, ``/coverage`` and
+the markers. It sends failures and joins (``/swarm/fail_uav``, ``/swarm/add_uav``) as
+``/swarm/events`` naming the step they apply from (two steps ahead of its own). Nothing here is
+waited for: no drone subscribes what it publishes, so killing it changes nothing the drones
+do. Its replica does not count in the drones' agreement; when it is out of step it takes a
+drone's state like any drone."""
+from __future__ import annotations
+
+import time
+
+from nav_msgs.msg import OccupancyGrid
+from rclpy.node import Node
+from uav_coverage_msgs.msg import AgentStates, Intent, MissionStatus, SwarmSync
+from visualization_msgs.msg import MarkerArray
+
+from uav_coverage_core.consensus.replica import FAIL, JOIN, Replica, SwarmEvent
+from uav_coverage_core.topics import SYNC_TOPIC
+from uav_coverage_ros import qos
+from uav_coverage_ros.events import NO_PUB_EVENTS, NO_SUB_EVENTS
+from uav_coverage_ros.intent_cdr import read_intent
+from uav_coverage_ros.names import INTENT_TOPIC, STATE_TOPIC, STATUS_TOPIC
+from uav_coverage_ros.params import declare_all
+from uav_coverage_ros.replica_wiring import ReplicaWiring
+
+from . import messages
+from .flight import write_json
+from .sim_params import PARAMS, load_world
+
+EVENT_MARGIN = 2          # [steps] a failure or join applies this many steps after the ground's
+
+
+class ObserverNode(Node):
+    def __init__(self, requests):
+        super().__init__("sim_node")
+        self.p = declare_all(self, PARAMS)
+        self.requests = requests
+        self.finished = False
+        world = load_world(self.p)
+        self.replica = Replica(world, None, self.p["max_retries"])
+        pub = self._publisher
+        self.state_pub = pub(AgentStates, STATE_TOPIC)
+        self.status_pub = pub(MissionStatus, STATUS_TOPIC)
+        self.occ_pub = pub(OccupancyGrid, "/occupancy")
+        self.cov_pub = pub(OccupancyGrid, "/coverage")
+        self.marker_pub = (pub(MarkerArray, "/swarm/markers")
+                           if self.p["publish_markers"] else None)
+        self.wiring = ReplicaWiring(self, self.replica, deadline_s=self.p["intent_deadline_s"],
+                                    first_deadline_s=self.p["first_round_deadline_s"],
+                                    on_round=self._on_round, on_closed=self._on_closed)
+        self.create_subscription(Intent, INTENT_TOPIC, self._on_intent, qos.INTENTS_KEPT,
+                                 raw=True, event_callbacks=NO_SUB_EVENTS)
+        self.create_subscription(SwarmSync, SYNC_TOPIC, self._count_sync, qos.SYNC,
+                                 event_callbacks=NO_SUB_EVENTS)
+        self.resyncs_seen = 0
+        self.last_t = None
+        self.round_ms = 0.0
+        self.last_missing: tuple = ()
+        self.last_obstacles = None
+        self.last_markers_t = float("-inf")
+        self.once = None
+        self.create_timer(0.05, self._serve_requests)
+        self.get_logger().info(
+            f"observer of onboard coordination: scenario {world.scenario.name}, UAVs "
+            f"{world.alive_ids()}; the drones apply the rounds, nothing here is waited for")
+
+    def _publisher(self, msg_type, topic: str):
+        return self.create_publisher(msg_type, topic, qos.MISSION_TOPICS[topic].profile,
+                                     event_callbacks=NO_PUB_EVENTS)
+
+    # ----------------------------------------------------------------- input
+    def _on_intent(self, data: bytes) -> None:
+        try:
+            k = read_intent(data)
+        except ValueError as e:
+            self.get_logger().warning(f"/swarm/intents: {e}", throttle_duration_sec=5.0)
+            return
+        if not self.wiring.started:     # the first intent heard opens the observer's rounds
+            self.wiring.start()
+            self._on_round()
+        self.wiring.offer(k)
+
+    def _count_sync(self, m: SwarmSync) -> None:
+        if m.kind == SwarmSync.STATE:
+            self.resyncs_seen += 1
+
+    # ---------------------------------------------------------------- output
+    def _on_round(self) -> None:
+        w = self.replica.world
+        now = time.perf_counter()
+        stamp = self.get_clock().now().to_msg()
+        done = w.done
+        self.state_pub.publish(messages.agent_states(
+            w, stamp, deciding=not done, packed=self.p["pack_state"],
+            plan_epoch=self.replica.plan_epoch, compressed=self.p["compress_state"]))
+        s = messages.mission_status(w, stamp, self.last_missing, (), self.round_ms)
+        s.coordination = "onboard"
+        s.state_disagreements = int(self.wiring.last_disagreements)
+        s.disagreement_rounds = int(self.wiring.disagreement_rounds)
+        s.resyncs = int(self.resyncs_seen)
+        self.status_pub.publish(s)
+        if self.last_obstacles is None or (self.last_obstacles != w.obstacles).any():
+            self.occ_pub.publish(messages.occupancy_grid(w, stamp, self.p["cell_size_m"]))
+            self.last_obstacles = w.obstacles.copy()
+        self.cov_pub.publish(messages.coverage_grid(w, stamp, self.p["cell_size_m"]))
+        if self.marker_pub is not None and (
+                done or now - self.last_markers_t >= self.p["marker_period_s"]):
+            self.marker_pub.publish(messages.markers(w, stamp, self.p["cell_size_m"]))
+            self.last_markers_t = now
+        self._write_status(s)
+        if done:
+            self._finish()
+
+    def _on_closed(self, closed) -> None:
+        now = time.perf_counter()
+        if self.last_t is not None:
+            self.round_ms = (now - self.last_t) * 1e3
+        self.last_t = now
+        self.last_missing = tuple(sorted(self.replica.absent))
+        if self.replica.world.done:
+            self._on_round()
+
+    def _serve_requests(self) -> None:
+        """Failures and joins asked through the services: sent to every replica as events
+        for ``EVENT_MARGIN`` steps after the observer's step (answered with that step)."""
+        w = self.replica.world
+        for p in self.requests.drain():
+            q = p.request
+            step = w.step + EVENT_MARGIN
+            if p.kind == "fail":
+                uid = int(q.uav_id)
+                if uid not in w.uavs or not w.uavs[uid].alive:
+                    p.resolve(success=False, step=w.step,
+                              message=f"UAV {uid} is not flying; flying: {w.alive_ids()}")
+                    continue
+                self.wiring.send_event(SwarmEvent(step, FAIL, uid))
+                p.resolve(success=True, step=step, message=f"UAV {uid} fails at step {step}")
+            else:
+                uid = int(q.uav_id)
+                start = (int(q.x), int(q.y)) if q.has_start else None
+                if uid in w.uavs and w.uavs[uid].alive:
+                    p.resolve(success=False, step=w.step, x=0, y=0,
+                              message=f"UAV {uid} is already flying; pick another id")
+                    continue
+                self.wiring.send_event(SwarmEvent(step, JOIN, uid, int(q.radius), start))
+                x, y = start if start is not None else (0, 0)
+                p.resolve(success=True, step=step, x=x, y=y,
+                          message=f"UAV {uid} (radius {q.radius}) joins at step {step}")
+            self.get_logger().info(f"{p.kind} of UAV {q.uav_id} sent for step {step}")
+
+    # ------------------------------------------------------------------ end
+    def _finish(self) -> None:
+        if self.once is not None:
+            return
+        w = self.replica.world
+        self.requests.close(f"the mission is over at step {w.step}")
+        t = w.steps_to_threshold()
+        self.get_logger().info(
+            f"mission done at step {w.step}: coverage {w.coverage_history[-1]:.4f}, "
+            + (f"tau reached at step {t}" if t is not None else "tau not reached"))
+        if self.p["linger_s"] >= 0:
+            self.once = self.create_timer(max(self.p["linger_s"], 1e-4), self._stop)
+        else:
+            self.once = True
+
+    def _stop(self) -> None:
+        self.finished = True
+
+    def _write_status(self, s: MissionStatus) -> None:
+        path = self.p["status_file"]
+        if not path:
+            return
+        write_json(path, {"step": s.step, "coverage": s.coverage, "threshold": s.threshold,
+                          "reached": s.reached, "done": s.done,
+                          "steps_to_threshold": s.steps_to_threshold, "alive": list(s.alive),
+                          "missing": list(s.missing), "rejected": [],
+                          "round_time_ms": s.round_time_ms, "plan_disagreements": 0,
+                          "coordination": "onboard",
+                          "state_disagreements": s.state_disagreements,
+                          "disagreement_rounds": s.disagreement_rounds,
+                          "resyncs": s.resyncs, "lagging": [], "drifted": []})
+
+
+def choose_node(requests, sim_cls):
+    """The simulator (``sim_cls``), or under onboard coordination the ground observer: the
+    node's ``coordination`` parameter, read before either is built."""
+    probe = Node("sim_node_params", automatically_declare_parameters_from_overrides=True)
+    try:
+        mode = (probe.get_parameter("coordination").value
+                if probe.has_parameter("coordination") else "ground")
+    finally:
+        probe.destroy_node()
+    return ObserverNode(requests) if mode == "onboard" else sim_cls(requests)

@@ -1,0 +1,79 @@
+"""Onboard coordination over ROS on one host (``coordination:=onboard``): every policy node
+applies the rounds on its own world replica; the ground node only observes. The mission is the
+headless one, every drone ends on the same state, and killing the ground node mid-mission
+changes nothing the drones do."""
+import json
+import signal
+import time
+
+import pytest
+
+from ros_helpers import bag_messages
+
+from uav_coverage_core.planners.greedy import GreedyPlanner
+from uav_coverage_core.scenario.loader import load_scenario
+from uav_coverage_tools.runner.headless import run_mission, summary
+from uav_coverage_tools.runner.ros_mission import RosMission, pick_domain
+from uav_coverage_tools.runner.ros_summary import summary_from_bag
+
+TEST_DOMAINS = range(180, 190)
+
+
+def scenario_file(folder, side=24, n=5, order="waves", max_steps=150):
+    lines = [f"name: onboard-{side}", "seed: 5", f"grid: {{width: {side}, height: {side}}}",
+             "threshold: 0.99", f"max_steps: {max_steps}", f"decision_order: {order}",
+             "obstacles:", "  static: [[10, 10], [10, 11], [11, 10]]", "uavs:"]
+    lines += [f"  - {{id: {i}, radius: 1, start: [0, {4 * i}]}}" for i in range(n)]
+    path = folder / "scenario.yaml"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.fixture
+def domain():
+    d = pick_domain({}, ids=TEST_DOMAINS)
+    yield d
+    d.release()
+
+
+def _drones(mission):
+    return [json.loads(mission.drone_status_path(u).read_text()) for u in mission.uav_ids]
+
+
+def test_onboard_flies_the_headless_mission(tmp_path, domain):
+    sc = scenario_file(tmp_path)
+    m = RosMission(sc, tmp_path / "run", uav_ids=tuple(range(5)), policy="greedy",
+                   domain=domain, coordination="onboard")
+    with m:
+        m.start()
+        m.wait_done(150)
+        time.sleep(0.5)
+    ros = summary_from_bag(m.bag_dir, load_scenario(sc), "greedy")
+    head = summary(run_mission(load_scenario(sc), GreedyPlanner()))
+    assert ros["reached"] and ros["steps"] == head["steps"]
+    assert ros["trajectories"] == head["trajectories"]
+    drones = _drones(m)
+    assert {(d["step"], d["fingerprint"]) for d in drones} == {(drones[0]["step"],
+                                                                 drones[0]["fingerprint"])}
+    assert all(d["resyncs"] == 0 and d["disagreement_rounds"] == 0 for d in drones)
+    status = bag_messages(m.bag_dir, "/swarm/status")
+    assert status[-1].coordination == "onboard" and status[-1].resyncs == 0
+    assert not bag_messages(m.bag_dir, "/swarm/sync")
+
+
+def test_killing_the_ground_changes_nothing_the_drones_do(tmp_path, domain):
+    sc = scenario_file(tmp_path)
+    head = summary(run_mission(load_scenario(sc), GreedyPlanner()))
+    m = RosMission(sc, tmp_path / "run", uav_ids=tuple(range(5)), policy="greedy",
+                   domain=domain, coordination="onboard", sim_params={"step_period_s": 0.0})
+    with m:
+        m.start()
+        m.wait_until(lambda s: s["step"] >= 5, 60, "step 5")
+        m.kill("sim", signal.SIGKILL)
+        m.wait_done(120)
+    drones = _drones(m)
+    assert all(d["done"] and d["reached"] for d in drones)
+    assert {d["steps_to_threshold"] for d in drones} == {head["steps"]}
+    assert len({d["fingerprint"] for d in drones}) == 1
+    final = {int(u): tuple(c) for u, c in drones[0]["positions"].items()}
+    assert final == {int(u): tuple(t[-1][1:]) for u, t in head["trajectories"].items()}
