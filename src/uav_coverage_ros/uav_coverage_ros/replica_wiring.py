@@ -24,6 +24,9 @@ from . import qos
 from .events import NO_PUB_EVENTS, NO_SUB_EVENTS
 
 GROUND = 0xFFFFFFFF          # the observer's id on /swarm/sync
+AHEAD_WAIT_S = 0.25          # [s] a round open this long may conclude that the swarm is ahead
+OBSERVER_AHEAD_WAIT_S = 4.0  # [s] the observer's: longer than Fast DDS's 3 s repair of a lost
+                             # sample, since a resync leaves the steps between out of its bag
 KINDS = {FAIL: EventMsg.FAIL, JOIN: EventMsg.JOIN, RETURN: EventMsg.RETURN}
 KIND_NAMES = {v: k for k, v in KINDS.items()}
 
@@ -40,7 +43,8 @@ def event_msg(e: SwarmEvent) -> EventMsg:
 class ReplicaWiring:
     def __init__(self, node, replica: Replica, *, deadline_s: float, first_deadline_s: float,
                  on_round: Callable[[], None], on_closed: Callable[[object], None],
-                 on_conflict: Callable[[object], None] = lambda c: None):
+                 on_conflict: Callable[[object], None] = lambda c: None,
+                 ahead_wait_s: Optional[float] = None):
         self.node, self.replica = node, replica
         self.deadline_s, self.first_deadline_s = float(deadline_s), float(first_deadline_s)
         self.on_round, self.on_closed, self.on_conflict = on_round, on_closed, on_conflict
@@ -64,6 +68,9 @@ class ReplicaWiring:
         self.last_disagreements = 0
         self.disagreement_rounds = 0
         self.sync_t = 0.0
+        self.round_t = 0.0             # monotonic [s] the open round began
+        self.ahead_wait_s = (min(AHEAD_WAIT_S, self.deadline_s / 4) if ahead_wait_s is None
+                             else float(ahead_wait_s))
 
     # ------------------------------------------------------------------ rounds
     def start(self) -> None:
@@ -76,6 +83,7 @@ class ReplicaWiring:
         if rep.world.done or rep.syncing is not None:
             return
         rep.begin()
+        self.round_t = time.monotonic()
         self.accepted = len(rep.round.intents)
         self._arm(self._first())
         self.on_round()
@@ -102,7 +110,10 @@ class ReplicaWiring:
             if rep.round is not None and not rep.round.complete:
                 self._arm(self._first())
             self._maybe_close()
-        elif rep.syncing is None and self.started:
+        elif rep.syncing is None and self.started and (
+                time.monotonic() - self.round_t >= self.ahead_wait_s):
+            # intents of later steps: only after a while, since intents of different senders
+            # may arrive out of order (one of this round still on its way)
             peer = rep.ahead()
             if peer is not None:
                 self._request(peer)
@@ -158,6 +169,7 @@ class ReplicaWiring:
     # -------------------------------------------------------------------- sync
     def _request(self, peer: int) -> None:
         rep = self.replica
+        waiting = sorted(rep.round.awaiting) if rep.round is not None else []
         rep.syncing = int(peer)
         rep.round = None
         self.timer.cancel()
@@ -168,7 +180,8 @@ class ReplicaWiring:
         self.sync_pub.publish(m)
         self.sync_t = time.monotonic()
         self.node.get_logger().info(f"step {rep.world.step}: my state differs from the swarm's "
-                                    f"or is behind it; asking UAV {peer} for its state")
+                                    f"or is behind it; asking UAV {peer} for its state"
+                                    + (f" (still awaiting {waiting})" if waiting else ""))
         self._once(max(4 * self.deadline_s, 1.0), self._retry_sync)
 
     def _retry_sync(self) -> None:

@@ -25,7 +25,7 @@ from uav_coverage_ros.events import NO_PUB_EVENTS, NO_SUB_EVENTS
 from uav_coverage_ros.intent_cdr import read_intent
 from uav_coverage_ros.names import INTENT_TOPIC, STATE_TOPIC, STATUS_TOPIC
 from uav_coverage_ros.params import declare_all
-from uav_coverage_ros.replica_wiring import ReplicaWiring
+from uav_coverage_ros.replica_wiring import OBSERVER_AHEAD_WAIT_S, ReplicaWiring
 
 from . import messages
 from .flight import write_json
@@ -51,7 +51,8 @@ class ObserverNode(Node):
                            if self.p["publish_markers"] else None)
         self.wiring = ReplicaWiring(self, self.replica, deadline_s=self.p["intent_deadline_s"],
                                     first_deadline_s=self.p["first_round_deadline_s"],
-                                    on_round=self._on_round, on_closed=self._on_closed)
+                                    on_round=self._on_round, on_closed=self._on_closed,
+                                    ahead_wait_s=OBSERVER_AHEAD_WAIT_S)
         self.create_subscription(Intent, INTENT_TOPIC, self._on_intent, qos.INTENTS_KEPT,
                                  raw=True, event_callbacks=NO_SUB_EVENTS)
         self.create_subscription(SwarmSync, SYNC_TOPIC, self._count_sync, qos.SYNC,
@@ -81,7 +82,6 @@ class ObserverNode(Node):
             return
         if not self.wiring.started:     # the first intent heard opens the observer's rounds
             self.wiring.start()
-            self._on_round()
         self.wiring.offer(k)
 
     def _count_sync(self, m: SwarmSync) -> None:
@@ -120,7 +120,7 @@ class ObserverNode(Node):
         if self.last_t is not None:
             self.round_ms = (now - self.last_t) * 1e3
         self.last_t = now
-        self.last_missing = tuple(sorted(self.replica.absent))
+        self.last_missing = tuple(closed.missing)      # missed this round (now left out)
         if self.replica.world.done:
             self._on_round()
 

@@ -31,6 +31,9 @@ class Onboard:
                                     on_round=self._on_round, on_closed=self._on_closed,
                                     on_conflict=self._on_conflict)
         self.status_file = p["status_file"]
+        self.first_timer = node.create_timer(p["first_round_deadline_s"] / 2,
+                                             self._on_first_wait)
+        self.first_timer.cancel()
         self.round_t = None
         self.round_ms = 0.0
         self.done_logged = False
@@ -48,12 +51,22 @@ class Onboard:
         if not rep.awaits_own:
             return
         view = rep.decision_view(node.p["chaining"], node.p["wave_rule"])
+        first = self.wiring._first()
+        # the first round's chain wait is half its longer deadline: the drones' nodes start
+        # at different times, and one that decided without the UAVs ahead would not fly
+        # the headless mission
+        node.chain.deadline_s = (node.p["first_round_deadline_s"] / 2 if first
+                                 else node.p["intent_deadline_s"])
         choice = node.chain.on_state(view)
         if node.chain.waiting:
-            node.timer.reset()
+            (self.first_timer if first else node.timer).reset()
         node._publish(choice)
         if node.chain.waiting and node.p["prepare_while_waiting"]:
             node.chain.prepare()
+
+    def _on_first_wait(self) -> None:
+        self.first_timer.cancel()
+        self.node._on_deadline()
 
     def _on_conflict(self, c) -> None:
         r = self.replica.round

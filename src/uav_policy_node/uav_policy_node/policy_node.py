@@ -196,6 +196,8 @@ class PolicyNode(Node):
         if choice is None:
             return
         self.timer.cancel()
+        if self.onboard is not None:
+            self.onboard.first_timer.cancel()
         stamp = self.get_clock().now().to_msg()
         state_fp = self.onboard.replica.fp if self.onboard is not None else 0
         self.intent_pub.publish(intent_msg(choice, self.uav_id, stamp, values=False,

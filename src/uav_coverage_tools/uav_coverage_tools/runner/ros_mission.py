@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Optional
 
 from uav_coverage_core.planners.waves import STRICT, rule_for
+from .ros_onboard import OnboardMission
 from uav_coverage_core import swarm_rules
 from uav_coverage_core.swarm_rules import DEADLINE_RANGE_S, SIM_DEADLINE_S
 
@@ -73,7 +74,7 @@ def teacher_deadlines(backend: str, n_uavs: int) -> tuple[float, float]:
 
 
 @dataclass
-class RosMission:
+class RosMission(OnboardMission):
     """The processes of one mission over ROS. Use as a context manager (stops everything)."""
 
     scenario_path: Path
@@ -103,6 +104,7 @@ class RosMission:
     recorder_restarts: list = field(default_factory=list)   # ``ros_recorder``: [{step, ...}]
     logs_cleared: bool = False             # ``clear_logs`` ran for this run
     coordination: str = "ground"           # onboard: the drones apply the rounds (consensus)
+    warned_t: dict = field(default_factory=dict)   # monotonic [s] a condition was first seen
 
     @property
     def bag_dir(self) -> Path:
@@ -264,20 +266,6 @@ class RosMission:
         out.update({k: self.sim_params[k] for k in out if k in self.sim_params})
         return out
 
-    def drone_status_path(self, uid: int) -> Path:
-        """Onboard coordination: UAV ``uid``'s policy node writes its replica's progress here."""
-        return self.out_dir / f"status_uav{int(uid)}.json"
-
-    def onboard_params(self, uid: int) -> dict:
-        """A policy node's parameters under onboard coordination: the world it replicates
-        (the flown scenario file, already with the run's overrides) and the round's rules."""
-        if self.coordination != "onboard":
-            return {}
-        return {"coordination": "onboard", "scenario": str(self.scenario_path),
-                "round_deadline_s": float(self.deadline_s), "max_retries": int(self.max_retries),
-                "wait_for_publishers": len(self.uav_ids),
-                "status_file": str(self.drone_status_path(uid)), **self.chain_params()}
-
     def start_policy(self, uid: int) -> NodeProcess:
         """(Re)start the policy node of UAV ``uid`` in namespace ``/uav<uid>``."""
         wait = (self.chain_wait_s if self.chain_wait_s is not None
@@ -309,24 +297,13 @@ class RosMission:
             status = json.loads(self.status_path.read_text())
         except (OSError, ValueError):
             status = None
-        if self.coordination == "onboard" and "sim" in self.killed:
-            return self.drones_status() or status   # the ground is gone: the drones' view
+        if self.coordination == "onboard":   # the drones lead; the ground may lag or be gone
+            drones = self.drones_status()
+            if drones is not None and (status is None or "sim" in self.killed
+                                       or drones["step"] > status["step"]):
+                status = {**(status or {}), **drones, "done": self._ground_caught_up(
+                    drones, status)}
         return status
-
-    def drones_status(self) -> Optional[dict]:
-        """Onboard coordination: the most advanced drone's replica status (None: none yet),
-        in the simulator's status fields (``missing``: the UAVs left out)."""
-        best = None
-        for uid in self.uav_ids:
-            try:
-                st = json.loads(self.drone_status_path(uid).read_text())
-            except (OSError, ValueError):
-                continue
-            if best is None or st["step"] > best["step"]:
-                best = st
-        if best is not None:
-            best = {**best, "missing": best.get("absent", []), "rejected": []}
-        return best
 
     def check_nodes(self, status: Optional[dict]) -> None:
         """RosMissionError when the simulator, the recorder, the teacher or a policy node

@@ -156,6 +156,7 @@ def _fly(args, wrap=None) -> int:
     data["ros"].update(getattr(mission, "report", dict)())   # --hosts: namespaces, faults
     data["ros"]["coordination"] = mission.coordination
     if mission.coordination == "onboard":
+        from .ros_onboard import onboard_report
         data["ros"]["onboard"] = onboard_report(mission)
     from .ros_guard import deadline_warning
     late = deadline_warning(data, mission.deadline_s)
@@ -182,27 +183,6 @@ def _fly(args, wrap=None) -> int:
         print(f"teacher bag: {mission.teacher_bag_dir}")
     print("outputs: " + ", ".join(str(p) for p in paths.values()))
     return 0
-
-
-def onboard_report(mission) -> dict:
-    """Onboard coordination: each drone's last replica status (step, tau step, fingerprint,
-    resyncs, disagreements), whether they all agree, and the ground's counts from its status."""
-    drones = {}
-    for uid in mission.uav_ids:
-        try:
-            drones[str(uid)] = json.loads(mission.drone_status_path(uid).read_text())
-        except (OSError, ValueError):
-            continue
-    for d in drones.values():
-        d.pop("positions", None)
-    flying = [d for d in drones.values() if d.get("uav_id") in d.get("alive", [])]
-    taus = sorted({d["steps_to_threshold"] for d in flying})
-    return {"drones": drones,
-            "agree": len({(d["step"], d["fingerprint"]) for d in flying}) <= 1,
-            "steps_to_threshold": taus[0] if len(taus) == 1 else taus,
-            "resyncs": sum(int(d.get("resyncs", 0)) for d in drones.values()),
-            "disagreement_rounds": max((int(d.get("disagreement_rounds", 0))
-                                        for d in drones.values()), default=0)}
 
 
 def _teacher_costs(bag_dir: Path) -> dict:

@@ -1,0 +1,76 @@
+"""Onboard coordination, the runner's side (``RosMission.coordination == "onboard"``): the
+policy nodes' extra parameters (the world they replicate, the round's rules, a status file
+each), the drones' progress read from those files (the mission's progress when the ground
+observer lags or is gone), and what summary.json's ``ros.onboard`` says."""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Optional
+
+ONBOARD_GROUND_GRACE_S = 10.0   # [s] onboard: how long the drones' end waits for the ground's
+
+
+class OnboardMission:
+    """Mixed into ``RosMission`` (its fields: out_dir, uav_ids, coordination, killed, ...)."""
+
+    def drone_status_path(self, uid: int) -> Path:
+        """Onboard coordination: UAV ``uid``'s policy node writes its replica's progress here."""
+        return self.out_dir / f"status_uav{int(uid)}.json"
+
+    def onboard_params(self, uid: int) -> dict:
+        """A policy node's parameters under onboard coordination: the world it replicates
+        (the flown scenario file, already with the run's overrides) and the round's rules."""
+        if self.coordination != "onboard":
+            return {}
+        return {"coordination": "onboard", "scenario": str(self.scenario_path),
+                "round_deadline_s": float(self.deadline_s), "max_retries": int(self.max_retries),
+                "wait_for_publishers": len(self.uav_ids),
+                "status_file": str(self.drone_status_path(uid)), **self.chain_params()}
+
+    def _ground_caught_up(self, drones: dict, ground: Optional[dict]) -> bool:
+        """Onboard: the mission is over once the drones are done and the ground observer has
+        recorded the end too (or is gone, or still lags ``ONBOARD_GROUND_GRACE_S`` later)."""
+        if not drones.get("done"):
+            return False
+        if ground is None or ground.get("done") or "sim" in self.killed:
+            return True
+        t = self.warned_t.setdefault("drones_done", time.monotonic())
+        return time.monotonic() - t > ONBOARD_GROUND_GRACE_S
+
+    def drones_status(self) -> Optional[dict]:
+        """Onboard coordination: the most advanced drone's replica status (None: none yet),
+        in the simulator's status fields (``missing``: the UAVs left out)."""
+        best = None
+        for uid in self.uav_ids:
+            try:
+                st = json.loads(self.drone_status_path(uid).read_text())
+            except (OSError, ValueError):
+                continue
+            if best is None or st["step"] > best["step"]:
+                best = st
+        if best is not None:
+            best = {**best, "missing": best.get("absent", []), "rejected": []}
+        return best
+
+
+def onboard_report(mission) -> dict:
+    """Onboard coordination: each drone's last replica status (step, tau step, fingerprint,
+    resyncs, disagreements), whether they all agree, and the ground's counts from its status."""
+    drones = {}
+    for uid in mission.uav_ids:
+        try:
+            drones[str(uid)] = json.loads(mission.drone_status_path(uid).read_text())
+        except (OSError, ValueError):
+            continue
+    for d in drones.values():
+        d.pop("positions", None)
+    flying = [d for d in drones.values() if d.get("uav_id") in d.get("alive", [])]
+    taus = sorted({d["steps_to_threshold"] for d in flying})
+    return {"drones": drones,
+            "agree": len({(d["step"], d["fingerprint"]) for d in flying}) <= 1,
+            "steps_to_threshold": taus[0] if len(taus) == 1 else taus,
+            "resyncs": sum(int(d.get("resyncs", 0)) for d in drones.values()),
+            "disagreement_rounds": max((int(d.get("disagreement_rounds", 0))
+                                        for d in drones.values()), default=0)}
