@@ -138,10 +138,10 @@ def test_a_drone_that_hears_nobody_holds_and_rejoins_from_the_swarm():
     assert peer == 0
     replicas[1].adopt(replicas[0].state_bytes())
     ret = replicas[1].return_event()
-    assert ret is not None and ret.step == replicas[0].world.step + 2
+    assert ret is not None and ret.step == replicas[0].world.step + 4
     for r in replicas:
         r.add_event(ret)
-    for _ in range(3):
+    for _ in range(5):
         closed = _round(replicas, planner)
         assert all(c.applied for c in closed)
     assert all(not r.absent for r in replicas)

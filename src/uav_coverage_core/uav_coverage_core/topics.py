@@ -34,3 +34,11 @@ SYNC_TOPIC = "/swarm/sync"
 EVENTS_TOPIC = "/swarm/events"
 SYNC_TYPE = f"{MSG_PACKAGE}/msg/SwarmSync"
 EVENT_TYPE = f"{MSG_PACKAGE}/msg/SwarmEvent"
+GROUND_ID = 0xFFFFFFFF     # the ground observer's id on the sync topics
+
+
+def sync_state_topic(uav_id: int) -> str:
+    """Where a peer's state for UAV ``uav_id`` (or the observer, ``GROUND_ID``) goes: only the
+    one who asked gets the state (requests go to everyone on ``SYNC_TOPIC``)."""
+    return "/swarm/sync_state/ground" if int(uav_id) == GROUND_ID else \
+        f"/swarm/sync_state/uav{int(uav_id)}"

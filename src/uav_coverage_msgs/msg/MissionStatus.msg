@@ -14,5 +14,5 @@ float32 round_time_ms       # [ms] wall time of the last round, first state out 
 uint32 plan_disagreements   # [-] intents of the last round whose plan fingerprint was not the swarm's most common one (0: all plans agree)
 string coordination         # [-] ground (the simulator runs the rounds) or onboard (every drone does; this is an observer's view)
 uint32 state_disagreements  # [-] onboard: intents of the last round whose world fingerprint was not the agreed one
-uint32 resyncs              # [-] onboard: world states taken from a peer so far (drones and observer)
+uint32 resyncs              # [-] onboard: requests for a peer's world state heard so far (drones and observer; each drone's own count of states taken is in its status file)
 uint32 disagreement_rounds  # [-] onboard: rounds so far with at least one disagreement

@@ -8,7 +8,8 @@
   middleware acknowledges a state as it arrives, so the recorder, RELIABLE with its own
   depth, still gets every one; the policy chain also drops a state older than one it has).
 - ``INTENTS``: every UAV publishes on one sequencing topic and a round bursts N intents (and
-  retries): RELIABLE, depth 100.
+  retries): RELIABLE, depth 100 (readers, the teacher's writer). A policy node's own writer
+  keeps 8 (``DRONE_INTENTS``): after a partition its peers resend only that much.
 - ``REJECTIONS``: per-UAV, RELIABLE, depth 10.
 - ``RELIABLE``: the simulator's other streams (status, markers), RELIABLE, depth 10.
 - ``LATCHED``: maps (REP-2003) and flags a late joiner must get at once: RELIABLE +
@@ -40,8 +41,12 @@ RECORD = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 # onboard coordination: the drones' intents are kept for late joiners (a drone whose node
 # starts or restarts hears the rounds it missed and knows the swarm is ahead); a volatile
 # reader (the simulator's, the recorder's) still matches this writer
-INTENTS_KEPT = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+INTENTS_KEPT = QoSProfile(depth=8, reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# one drone's intent writer: an intent a round (and its retries), so a few rounds of history;
+# depth 100 made a healed drone's peers resend up to 100 old intents each over the radio
+# (every drone's radio busy for rounds: the healed-partition stall). Readers keep INTENTS.
+DRONE_INTENTS = QoSProfile(depth=8, reliability=ReliabilityPolicy.RELIABLE)
 SYNC = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 EVENTS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.TRANSIENT_LOCAL)

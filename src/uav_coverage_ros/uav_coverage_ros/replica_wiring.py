@@ -18,12 +18,13 @@ from uav_coverage_msgs.msg import SwarmEvent as EventMsg
 from uav_coverage_msgs.msg import SwarmSync
 
 from uav_coverage_core.consensus.replica import FAIL, JOIN, RETURN, Replica, SwarmEvent
-from uav_coverage_core.topics import EVENTS_TOPIC, SYNC_TOPIC
+from uav_coverage_core.swarm_rules import mission_uav_ids
+from uav_coverage_core.topics import GROUND_ID as GROUND   # the observer's id
+from uav_coverage_core.topics import EVENTS_TOPIC, SYNC_TOPIC, sync_state_topic
 
 from . import qos
 from .events import NO_PUB_EVENTS, NO_SUB_EVENTS
 
-GROUND = 0xFFFFFFFF          # the observer's id on /swarm/sync
 AHEAD_WAIT_S = 0.25          # [s] a round open this long may conclude that the swarm is ahead
 OBSERVER_AHEAD_WAIT_S = 4.0  # [s] the observer's: longer than Fast DDS's 3 s repair of a lost
                              # sample, since a resync leaves the steps between out of its bag
@@ -51,6 +52,14 @@ class ReplicaWiring:
         self.me = GROUND if replica.own is None else int(replica.own)
         self.sync_pub = node.create_publisher(SwarmSync, SYNC_TOPIC, qos.SYNC,
                                               event_callbacks=NO_PUB_EVENTS)
+        # a state goes only to the one who asked, on its own topic: a 2 KB state sent to every
+        # node of the swarm would fill the radios of a lossy link just when it is needed
+        self.state_pubs = {uid: node.create_publisher(SwarmSync, sync_state_topic(uid),
+                                                      qos.SYNC, event_callbacks=NO_PUB_EVENTS)
+                           for uid in (*mission_uav_ids(replica.world.scenario), GROUND)
+                           if uid != self.me}
+        node.create_subscription(SwarmSync, sync_state_topic(self.me), self._on_sync, qos.SYNC,
+                                 event_callbacks=NO_SUB_EVENTS)
         self.event_pub = node.create_publisher(EventMsg, EVENTS_TOPIC, qos.EVENTS,
                                                event_callbacks=NO_PUB_EVENTS)
         node.create_subscription(SwarmSync, SYNC_TOPIC, self._on_sync, qos.SYNC,
@@ -208,7 +217,12 @@ class ReplicaWiring:
             r.kind, r.from_uav, r.to_uav = SwarmSync.STATE, self.me, int(m.from_uav)
             r.step, r.fingerprint = int(rep.world.step), int(rep.fp or rep.fingerprint())
             r.state = rep.state_bytes()
-            self.sync_pub.publish(r)
+            pub = self.state_pubs.get(int(m.from_uav))
+            if pub is None:          # a UAV the scenario did not name (joined by a service)
+                pub = self.state_pubs[int(m.from_uav)] = self.node.create_publisher(
+                    SwarmSync, sync_state_topic(int(m.from_uav)), qos.SYNC,
+                    event_callbacks=NO_PUB_EVENTS)
+            pub.publish(r)
         elif m.kind == SwarmSync.STATE and int(m.to_uav) == self.me and rep.syncing is not None:
             try:
                 step = rep.adopt(bytes(m.state))

@@ -5,7 +5,7 @@ replica of its own, fed by the same intents, and publishes from it what the grou
 ``/swarm/state`` (for RViz, Foxglove, the recorder and the MAVLink bridges), ``/swarm/status``
 (with the round's state disagreements and the resyncs seen), ``/occupancy``, ``/coverage`` and
 the markers. It sends failures and joins (``/swarm/fail_uav``, ``/swarm/add_uav``) as
-``/swarm/events`` naming the step they apply from (two steps ahead of its own). Nothing here is
+``/swarm/events`` naming the step they apply from (four steps ahead of its own). Nothing here is
 waited for: no drone subscribes what it publishes, so killing it changes nothing the drones
 do. Its replica does not count in the drones' agreement; when it is out of step it takes a
 drone's state like any drone."""
@@ -31,7 +31,7 @@ from . import messages
 from .flight import write_json
 from .sim_params import PARAMS, load_world
 
-EVENT_MARGIN = 2          # [steps] a failure or join applies this many steps after the ground's
+EVENT_MARGIN = 4          # [steps] a failure or join applies this many steps after the ground's
 
 
 class ObserverNode(Node):
@@ -85,7 +85,7 @@ class ObserverNode(Node):
         self.wiring.offer(k)
 
     def _count_sync(self, m: SwarmSync) -> None:
-        if m.kind == SwarmSync.STATE:
+        if m.kind == SwarmSync.REQUEST:    # each answered on the asker's own state topic
             self.resyncs_seen += 1
 
     # ---------------------------------------------------------------- output

@@ -59,10 +59,14 @@ class Onboard:
                                  else node.p["intent_deadline_s"])
         choice = node.chain.on_state(view)
         if node.chain.waiting:
-            (self.first_timer if first else node.timer).reset()
+            self.wait_timer().reset()
         node._publish(choice)
         if node.chain.waiting and node.p["prepare_while_waiting"]:
             node.chain.prepare()
+
+    def wait_timer(self):
+        """The timer of the chain's wait in the open round (the first round's is longer)."""
+        return self.first_timer if self.wiring._first() else self.node.timer
 
     def _on_first_wait(self) -> None:
         self.first_timer.cancel()

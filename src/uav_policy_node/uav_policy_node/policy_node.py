@@ -97,12 +97,12 @@ class PolicyNode(Node):
                                  min_separation=sep if sep >= 0 else None)
         self.times_ms: list[float] = []
         self.onboard = None
-        intent_qos = INTENT_QOS
+        intent_qos, sub_qos = qos.DRONE_INTENTS, INTENT_QOS
         if self.p["coordination"] == "onboard":
             from .onboard import Onboard
 
             self.onboard = Onboard(self)
-            intent_qos = qos.INTENTS_KEPT
+            intent_qos = sub_qos = qos.INTENTS_KEPT
         self.intent_pub = self.create_publisher(Intent, INTENT_TOPIC, intent_qos,
                                                 event_callbacks=NO_PUB_EVENTS)
         self.values_pub = (self.create_publisher(Intent, INTENT_VALUES_TOPIC, INTENT_QOS,
@@ -110,7 +110,7 @@ class PolicyNode(Node):
                            if self.p["publish_values"] else None)
         # raw: only step, id, cell and attempt are read (intent_cdr), not every candidate's value
         self.intent_sub = self.create_subscription(Intent, INTENT_TOPIC, self._on_intent,
-                                                   intent_qos, raw=True,
+                                                   sub_qos, raw=True,
                                                    event_callbacks=NO_SUB_EVENTS)
         self.create_subscription(Rejection, REJECTION, self._on_rejection, REJECT_QOS,
                                  event_callbacks=NO_SUB_EVENTS)
@@ -166,8 +166,8 @@ class PolicyNode(Node):
             self.get_logger().warning(f"/swarm/intents: {e}", throttle_duration_sec=5.0)
             return
         choice = self.chain.on_intent(k.step, k.uav_id, (k.x, k.y), k.attempt)
-        if choice is None and self.chain.progressed:
-            self.timer.reset()       # an awaited intent came: the wait starts again
+        if choice is None and self.chain.progressed:   # an awaited intent came: wait again
+            (self.onboard.wait_timer() if self.onboard is not None else self.timer).reset()
         self._publish(choice)
         if self.onboard is not None:
             self.onboard.on_intent(k)

@@ -40,7 +40,7 @@ from .fingerprint import world_fingerprint
 from .world_codec import decode_world, encode_world
 
 FAIL, JOIN, RETURN = "fail", "join", "return"
-RETURN_MARGIN = 2        # [steps] a return applies this many steps after the state it follows
+RETURN_MARGIN = 4        # [steps] a return applies this many steps after the state it follows
 
 
 @dataclass(frozen=True, order=True)

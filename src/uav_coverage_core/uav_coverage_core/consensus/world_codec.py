@@ -16,7 +16,7 @@ import numpy as np
 from ..scenario.model import Event, Scenario, UavSpec
 from ..world.world import UavState, World
 
-VERSION = 1
+VERSION = 2
 MAX_STATE_BYTES = 1 << 20    # [bytes] inflated; larger is refused
 
 
@@ -29,6 +29,27 @@ def _grid(text: str, w: int, h: int) -> np.ndarray:
     if raw.size != (w * h + 7) // 8:
         raise ValueError("grid of the wrong size")
     return np.unpackbits(raw, count=w * h).reshape(h, w).astype(bool)
+
+
+def _path(path) -> list:
+    """``[x0, y0, moves]``: the start and every move as int8 (dx, dy) pairs, base64."""
+    a = np.asarray(path, dtype=np.int64).reshape(-1, 2)
+    moves = np.diff(a, axis=0).astype(np.int8)
+    return [int(a[0, 0]), int(a[0, 1]), base64.b64encode(moves.tobytes()).decode()]
+
+
+def _unpath(v) -> list:
+    moves = np.frombuffer(base64.b64decode(v[2]), dtype=np.int8).reshape(-1, 2)
+    cells = np.vstack([[int(v[0]), int(v[1])], moves.astype(np.int64)]).cumsum(axis=0)
+    return [(int(x), int(y)) for x, y in cells.tolist()]
+
+
+def _floats(values) -> str:
+    return base64.b64encode(np.asarray(values, dtype="<f8").tobytes()).decode()
+
+
+def _unfloats(text: str) -> list:
+    return np.frombuffer(base64.b64decode(text), dtype="<f8").tolist()
 
 
 def _event(e: Event) -> list:
@@ -50,10 +71,10 @@ def encode_world(world: World, extra: dict | None = None) -> bytes:
     data = {
         "v": VERSION, "name": world.scenario.name, "seed": world.scenario.seed,
         "w": world.width, "h": world.height, "step": world.step,
-        "uavs": [[u.id, u.radius, list(u.cell), [list(c) for c in u.path], _bits(u.marked),
+        "uavs": [[u.id, u.radius, list(u.cell), _path(u.path), _bits(u.marked),
                   bool(u.alive)] for u in world.uavs.values()],
         "covered": _bits(world.covered),
-        "history": list(map(float, world.coverage_history)),
+        "history": _floats(world.coverage_history),
         "rejected": dict(world.rejected), "log": world.events_log,
         "events": [_event(e) for e in world._events], "blocked": sorted(world._blocked),
         "vanished": list(world.vanished_steps),
@@ -81,7 +102,8 @@ def decode_world(scenario: Scenario, blob: bytes) -> tuple[World, dict]:
                 scenario.name, scenario.seed, scenario.width, scenario.height):
             raise ValueError("the state is of another mission")
         return _apply(World(scenario), data), dict(data.get("extra") or {})
-    except (zlib.error, json.JSONDecodeError, KeyError, TypeError, IndexError) as e:
+    except (zlib.error, json.JSONDecodeError, KeyError, TypeError, IndexError,
+            ValueError) as e:
         raise ValueError(f"not a world state: {e}") from None
 
 
@@ -91,10 +113,10 @@ def _apply(world: World, d: dict) -> World:
     world.uavs = {}
     for uid, radius, cell, path, marked, alive in d["uavs"]:
         world.uavs[int(uid)] = UavState(int(uid), int(radius), (int(cell[0]), int(cell[1])),
-                                        [(int(c[0]), int(c[1])) for c in path],
+                                        _unpath(path),
                                         _grid(marked, w, h), bool(alive))
     world.covered = _grid(d["covered"], w, h)
-    world.coverage_history = [float(c) for c in d["history"]]
+    world.coverage_history = [float(c) for c in _unfloats(d["history"])]
     world.rejected = {str(k): int(v) for k, v in d["rejected"].items()}
     world.events_log = list(d["log"])
     world._events = [_unevent(e) for e in d["events"]]
