@@ -65,6 +65,9 @@ class ObserverNode(Node):
         self.last_markers_t = float("-inf")
         self.once = None
         self.create_timer(0.05, self._serve_requests)
+        self.pending: list = []        # intents heard before the rounds opened
+        self.start_t = time.monotonic()
+        self.create_timer(0.05, self._maybe_start)
         self.get_logger().info(
             f"observer of onboard coordination: scenario {world.scenario.name}, UAVs "
             f"{world.alive_ids()}; the drones apply the rounds, nothing here is waited for")
@@ -80,9 +83,27 @@ class ObserverNode(Node):
         except ValueError as e:
             self.get_logger().warning(f"/swarm/intents: {e}", throttle_duration_sec=5.0)
             return
-        if not self.wiring.started:     # the first intent heard opens the observer's rounds
-            self.wiring.start()
+        if not self.wiring.started:     # held until what the ground records can hear it
+            self.pending.append(k)
+            self._maybe_start()
+            return
         self.wiring.offer(k)
+
+    def _maybe_start(self) -> None:
+        """Open the observer's rounds at the first intent heard once ``/swarm/state`` has
+        ``wait_for_subscribers`` subscriptions (the recorder, the bridges: with announcements
+        every 8 s, a recorder not found at the start would miss the whole mission), or after
+        ``start_timeout_s``. Nothing waits for this: the drones fly meanwhile."""
+        if self.wiring.started or not self.pending:
+            return
+        need = self.p["wait_for_subscribers"]
+        late = time.monotonic() - self.start_t >= self.p["start_timeout_s"]
+        if self.state_pub.get_subscription_count() < need and not late:
+            return
+        self.wiring.start()
+        for k in self.pending:
+            self.wiring.offer(k)
+        self.pending = []
 
     def _count_sync(self, m: SwarmSync) -> None:
         if m.kind == SwarmSync.REQUEST:    # each answered on the asker's own state topic

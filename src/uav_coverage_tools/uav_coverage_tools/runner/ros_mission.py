@@ -186,7 +186,9 @@ class RosMission(OnboardMission):
         else:
             for uid in self.uav_ids:
                 self.start_policy(uid)
-            n_subs, n_pubs = len(self.uav_ids), 0    # 0: one per UAV flying at step 0
+            # 0: one per UAV flying at step 0; onboard no drone subscribes the ground's state
+            n_subs = 0 if self.coordination == "onboard" else len(self.uav_ids)
+            n_pubs = 0
         for uid, argv in self.bridges:
             self._start_cmd(f"bridge{uid}", argv)
         n_subs += len(self.bridges) + (1 if self.record else 0)
