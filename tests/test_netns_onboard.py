@@ -44,6 +44,8 @@ def test_killing_the_ground_at_step_5_changes_nothing_the_drones_do(tmp_path):
     assert data["ros"]["hosts"]["sim_killed"]
     assert onboard["agree"] and onboard["steps_to_threshold"] == head["steps"]
     assert all(d["done"] and d["resyncs"] == 0 for d in onboard["drones"].values())
+    # the ground may die before it recorded a state: then the summary is the drones' replica
+    assert data["reached"] and data["steps"] == head["steps"]
 
 
 def test_a_drone_cut_off_10_s_holds_rejoins_and_the_rest_fly_on(tmp_path):

@@ -43,6 +43,10 @@ RECORD = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 # reader (the simulator's, the recorder's) still matches this writer
 INTENTS_KEPT = QoSProfile(depth=8, reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# ... and their readers: one history for every writer of the topic (no keys), so a depth of 8
+# held one round of 8 drones and a reader a round late lost intents
+INTENTS_KEPT_READER = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # one drone's intent writer: an intent a round (and its retries), so a few rounds of history;
 # depth 100 made a healed drone's peers resend up to 100 old intents each over the radio
 # (every drone's radio busy for rounds: the healed-partition stall). Readers keep INTENTS.

@@ -18,13 +18,13 @@ from uav_coverage_msgs.msg import SwarmEvent as EventMsg
 from uav_coverage_msgs.msg import SwarmSync
 
 from uav_coverage_core.consensus.replica import FAIL, JOIN, RETURN, Replica, SwarmEvent
-from uav_coverage_core.swarm_rules import mission_uav_ids
 from uav_coverage_core.topics import GROUND_ID as GROUND   # the observer's id
 from uav_coverage_core.topics import EVENTS_TOPIC, SYNC_TOPIC, sync_state_topic
 
 from . import qos
 from .events import NO_PUB_EVENTS, NO_SUB_EVENTS
 
+STATE_MATCH_S = 3.0          # [s] an answer waits this long for its writer to be matched
 AHEAD_WAIT_S = 0.25          # [s] a round open this long may conclude that the swarm is ahead
 OBSERVER_AHEAD_WAIT_S = 4.0  # [s] the observer's: longer than Fast DDS's 3 s repair of a lost
                              # sample, since a resync leaves the steps between out of its bag
@@ -53,11 +53,11 @@ class ReplicaWiring:
         self.sync_pub = node.create_publisher(SwarmSync, SYNC_TOPIC, qos.SYNC,
                                               event_callbacks=NO_PUB_EVENTS)
         # a state goes only to the one who asked, on its own topic: a 2 KB state sent to every
-        # node of the swarm would fill the radios of a lossy link just when it is needed
-        self.state_pubs = {uid: node.create_publisher(SwarmSync, sync_state_topic(uid),
-                                                      qos.SYNC, event_callbacks=NO_PUB_EVENTS)
-                           for uid in (*mission_uav_ids(replica.world.scenario), GROUND)
-                           if uid != self.me}
+        # node of the swarm would fill the radios of a lossy link just when it is needed. The
+        # writer to a peer is made at its first request (endpoints cost discovery bytes) and
+        # the answer waits until it is matched (``_send_states``)
+        self.state_pubs: dict[int, object] = {}
+        self.outbox: dict[int, tuple] = {}     # requester -> (state message, monotonic [s])
         node.create_subscription(SwarmSync, sync_state_topic(self.me), self._on_sync, qos.SYNC,
                                  event_callbacks=NO_SUB_EVENTS)
         self.event_pub = node.create_publisher(EventMsg, EVENTS_TOPIC, qos.EVENTS,
@@ -66,12 +66,14 @@ class ReplicaWiring:
                                  event_callbacks=NO_SUB_EVENTS)
         node.create_subscription(EventMsg, EVENTS_TOPIC, self._on_event, qos.EVENTS,
                                  event_callbacks=NO_SUB_EVENTS)
+        node.create_timer(0.02, lambda: self.outbox and self._send_states())
         self.timer = node.create_timer(self.deadline_s, self._on_deadline)
         self.timer.cancel()
         self.first_timer = node.create_timer(self.first_deadline_s, self._on_deadline)
         self.first_timer.cancel()
         self.later = None              # one-shot: a held round starts again, a sync is retried
         self.started = False
+        self.final_told = False
         self.accepted = 0              # intents accepted in the open phase
         self.answered: dict[int, float] = {}   # requester -> monotonic [s] of the last answer
         self.last_disagreements = 0
@@ -89,7 +91,12 @@ class ReplicaWiring:
 
     def _begin(self) -> None:
         rep = self.replica
-        if rep.world.done or rep.syncing is not None:
+        if rep.syncing is not None:
+            return
+        if rep.world.done:           # the final state (taken from a peer, or reached): say it
+            if not self.final_told:
+                self.final_told = True
+                self.on_round()
             return
         rep.begin()
         self.round_t = time.monotonic()
@@ -217,12 +224,12 @@ class ReplicaWiring:
             r.kind, r.from_uav, r.to_uav = SwarmSync.STATE, self.me, int(m.from_uav)
             r.step, r.fingerprint = int(rep.world.step), int(rep.fp or rep.fingerprint())
             r.state = rep.state_bytes()
-            pub = self.state_pubs.get(int(m.from_uav))
-            if pub is None:          # a UAV the scenario did not name (joined by a service)
-                pub = self.state_pubs[int(m.from_uav)] = self.node.create_publisher(
-                    SwarmSync, sync_state_topic(int(m.from_uav)), qos.SYNC,
-                    event_callbacks=NO_PUB_EVENTS)
-            pub.publish(r)
+            uid = int(m.from_uav)
+            if uid not in self.state_pubs:
+                self.state_pubs[uid] = self.node.create_publisher(
+                    SwarmSync, sync_state_topic(uid), qos.SYNC, event_callbacks=NO_PUB_EVENTS)
+            self.outbox[uid] = (r, now)
+            self._send_states()
         elif m.kind == SwarmSync.STATE and int(m.to_uav) == self.me and rep.syncing is not None:
             try:
                 step = rep.adopt(bytes(m.state))
@@ -236,6 +243,18 @@ class ReplicaWiring:
             if ret is not None:
                 self.send_event(ret)
             self._begin()
+
+    def _send_states(self) -> None:
+        """Send each waiting answer once its writer is matched (given up after 3 s: the
+        asker asks again)."""
+        now = time.monotonic()
+        for uid, (msg, t) in list(self.outbox.items()):
+            pub = self.state_pubs[uid]
+            if pub.get_subscription_count() > 0:
+                pub.publish(msg)
+            elif now - t < STATE_MATCH_S:
+                continue
+            del self.outbox[uid]
 
     # ------------------------------------------------------------------ events
     def send_event(self, e: SwarmEvent) -> None:

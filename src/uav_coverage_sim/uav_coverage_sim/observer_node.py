@@ -53,8 +53,9 @@ class ObserverNode(Node):
                                     first_deadline_s=self.p["first_round_deadline_s"],
                                     on_round=self._on_round, on_closed=self._on_closed,
                                     ahead_wait_s=OBSERVER_AHEAD_WAIT_S)
-        self.create_subscription(Intent, INTENT_TOPIC, self._on_intent, qos.INTENTS_KEPT,
-                                 raw=True, event_callbacks=NO_SUB_EVENTS)
+        self.create_subscription(Intent, INTENT_TOPIC, self._on_intent,
+                                 qos.INTENTS_KEPT_READER, raw=True,
+                                 event_callbacks=NO_SUB_EVENTS)
         self.create_subscription(SwarmSync, SYNC_TOPIC, self._count_sync, qos.SYNC,
                                  event_callbacks=NO_SUB_EVENTS)
         self.resyncs_seen = 0
@@ -142,8 +143,6 @@ class ObserverNode(Node):
             self.round_ms = (now - self.last_t) * 1e3
         self.last_t = now
         self.last_missing = tuple(closed.missing)      # missed this round (now left out)
-        if self.replica.world.done:
-            self._on_round()
 
     def _serve_requests(self) -> None:
         """Failures and joins asked through the services: sent to every replica as events

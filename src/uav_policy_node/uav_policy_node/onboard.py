@@ -132,6 +132,8 @@ class Onboard:
                 "state_disagreements": self.wiring.last_disagreements,
                 "disagreement_rounds": self.wiring.disagreement_rounds,
                 "positions": {str(u): list(c) for u, c in w.positions().items()}}
+        if w.done:     # the whole flight, for a summary when the ground recorded none of it
+            data["paths"] = {str(u): [list(c) for c in s.path] for u, s in w.uavs.items()}
         tmp = f"{self.status_file}.tmp"
         with open(tmp, "w") as f:
             json.dump(data, f)

@@ -144,8 +144,10 @@ class Replica:
         m = SimpleNamespace(**states_fields(snap))
         m.agents = [SimpleNamespace(**a) for a in m.agents]
         m.wait_count, m.wait_for = [], []
-        if chaining == "waves":
-            waits = wait_lists(snap, wave_rule)
+        if chaining == "waves":   # its own list and those after it (IntentChain.claimed)
+            order = list(snap.order)
+            after = order[order.index(self.own):] if self.own in order else None
+            waits = wait_lists(snap, wave_rule, only=after)
             waits = {u: tuple(j for j in js if j not in self.absent) for u, js in waits.items()}
             m.wait_count, m.wait_for = flatten(snap.order, waits)
         return m

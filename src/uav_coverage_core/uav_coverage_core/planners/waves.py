@@ -55,7 +55,7 @@ step this way headless, and ``wave_index`` gives the number of sequential hops p
 """
 from __future__ import annotations
 
-from typing import Iterable, Mapping
+from typing import Optional, Iterable, Mapping
 
 import numpy as np
 
@@ -96,10 +96,13 @@ def _box_union(shape: tuple[int, int], cells: list[Cell], radii: list[int]) -> n
     return mask
 
 
-def wait_lists(snap: Snapshot, rule: str = GREEDY) -> dict[int, tuple[int, ...]]:
+def wait_lists(snap: Snapshot, rule: str = GREEDY,
+               only: Optional[Iterable[int]] = None) -> dict[int, tuple[int, ...]]:
     """Per alive UAV (``snap.order``), the UAVs before it whose intents it must have before
     deciding, in decision order. ``rule``: ``strict`` (every UAV before it), ``local`` or
-    ``greedy`` (module docstring)."""
+    ``greedy`` (module docstring). ``only``: compute the lists of these UAVs alone (each list
+    depends only on the UAVs before it; the others come out empty), as a drone that needs
+    its own list and those of the UAVs after it does."""
     if rule not in RULES:
         raise ValueError(f"unknown wave rule {rule!r}; choose one of: {', '.join(RULES)}")
     agents = snap.agents
@@ -112,8 +115,9 @@ def wait_lists(snap: Snapshot, rule: str = GREEDY) -> dict[int, tuple[int, ...]]
         todo = ~snap.obstacles & ~snap.covered
         if not todo.any():
             rule = LOCAL
+    wanted = None if only is None else {int(u) for u in only}
     for k, a in enumerate(agents):
-        if k == 0:
+        if k == 0 or (wanted is not None and a.id not in wanted):
             out[a.id] = ()
             continue
         if rule == STRICT:

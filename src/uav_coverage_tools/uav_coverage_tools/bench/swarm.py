@@ -94,32 +94,44 @@ def _round_stats(bag: Path) -> dict:
     rounds = [float(s.status.round_time_ms) for s in rec.steps[1:] if s.status is not None
               and s.status.round_time_ms > 0]
     missing = sum(1 for s in rec.steps if s.status is not None and len(s.status.missing))
+    everyone = sum(1 for s in rec.steps if s.status is not None and len(s.status.alive)
+                   and set(s.status.missing) >= set(s.status.alive))
     return {"median_ms": float(np.median(rounds)) if rounds else None,
+            "all_missing_rounds": everyone,
             "p95_ms": float(np.percentile(rounds, 95)) if rounds else None,
             "rounds": len(rounds), "missing_rounds": missing}
 
 
 def fly(n: int, link: Optional[str], chaining: str, discovery: str, out: Path,
-        cfg: SwarmConfig, dds_defaults: bool = False, order: str = "id") -> dict:
-    """One mission; ``link`` None: over loopback. Its row of the table (without equality)."""
+        cfg: SwarmConfig, dds_defaults: bool = False, order: str = "id",
+        coordination: str = "ground", faults: tuple = (), side: Optional[int] = None) -> dict:
+    """One mission; ``link`` None: over loopback. Its row of the table (without equality).
+    ``coordination``: ground or onboard (``bench.swarm_coordination``); ``faults``: ``--fault``
+    texts; ``side``: another grid edge than the config's."""
     from ..runner.ros_mission import RosMission, mission_timeout_s
     from ..runner.ros_summary import summary_from_bag
     from uav_coverage_core.scenario.loader import load_scenario
     from ..hosts.link import parse_link
+    from ..hosts.faults import parse_faults
     from ..hosts.mission import NetnsMission
 
     out.mkdir(parents=True, exist_ok=True)
     sc_path = out / "scenario.yaml"
-    sc_path.write_text(scenario_text(n, cfg, order))
+    import dataclasses
+
+    sc_path.write_text(scenario_text(n, cfg if side is None else dataclasses.replace(
+        cfg, side=side), order))
     scenario = load_scenario(sc_path)
     common = dict(uav_ids=tuple(range(n)), deadline_s=cfg.deadline_s,
-                  sim_params={"chaining": chaining})
+                  sim_params={"chaining": chaining}, coordination=coordination)
     if link is None:
         mission = RosMission(sc_path, out / "run", **common)
     else:
         mission = NetnsMission(sc_path, out / "run", **common, link=parse_link(link),
                                discovery_server=discovery == "server", say=lambda t: None,
-                               dds="defaults" if dds_defaults else "auto")
+                               dds="defaults" if dds_defaults else "auto",
+                               faults=parse_faults(faults, {"ground", *(f"uav{u}"
+                                                                       for u in range(n))}))
     marks: dict = {}
 
     def progress(st: dict) -> None:
@@ -145,7 +157,15 @@ def fly(n: int, link: Optional[str], chaining: str, discovery: str, out: Path,
            "steps": data["steps"], "steps_run": data["steps_run"],
            "violations": sum(data["violations"].values()), "wall_s": round(wall, 2),
            "first_round_s": round(marks.get("first_t", t0) - t0, 2), **_round_stats(mission.bag_dir),
-           "trajectories": data["trajectories"]}
+           "trajectories": data["trajectories"], "coordination": coordination}
+    if coordination == "onboard":
+        from ..runner.ros_onboard import onboard_report
+        row["onboard"] = {k: v for k, v in onboard_report(mission).items() if k != "drones"}
+        row["onboard"]["drone_resyncs"] = {u: d.get("resyncs") for u, d in
+                                           onboard_report(mission)["drones"].items()}
+    if faults:
+        row["faults"] = list(getattr(mission, "report", dict)().get("hosts", {}).get(
+            "faults", []))
     if "rx1" in marks:
         rounds = max(marks["step1"] - marks["step0"], 1)
         per = [(marks["rx1"][f"uav{u}"] - marks["rx0"][f"uav{u}"]) / rounds for u in range(n)]
@@ -217,13 +237,13 @@ def run_swarm(out: Path, cfg: SwarmConfig, say: Callable[[str], None] = print) -
 
 
 def _fly_or_error(n, spec, name, chaining, disc, out, cfg, dds_defaults=False,
-                  order="id") -> dict:
+                  order="id", **kw) -> dict:
     """``fly``, once more if it fails (the machine is shared); then an error row."""
     import shutil
 
     for attempt in (1, 2):
         try:
-            row = fly(n, spec, chaining, disc, out, cfg, dds_defaults, order)
+            row = fly(n, spec, chaining, disc, out, cfg, dds_defaults, order, **kw)
             row["link"], row["order"] = name, order
             return row
         except Exception as e:   # one failed mission is a row, not the suite

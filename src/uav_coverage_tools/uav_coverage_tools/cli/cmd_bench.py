@@ -93,6 +93,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true",
                         help="a reduced run (paper: 3 starts and smaller sweeps; perf: fewer "
                              "steps and calls)")
+    parser.add_argument("--coordination", action="store_true",
+                        help="swarm: only onboard and ground coordination side by side (8 "
+                             "drones, coloured order; plain links, the ground killed, a drone "
+                             "cut off 10 s): coordination.md, coordination.json")
     parser.add_argument("--starts", type=_positive, metavar="N",
                         help="paper: random starts per Table III row (default 20, --quick 3)")
     parser.add_argument("--model", metavar="PATH",
@@ -224,6 +228,11 @@ def _swarm(args, out: Path) -> int:
     why = namespaces_unavailable()
     if why:
         raise CliError(f"--suite swarm needs network namespaces: {why}")
+    if getattr(args, "coordination", False):   # onboard and ground side by side (issue 23)
+        from ..bench.swarm_coordination import run_coordination
+        run_coordination(out, SwarmConfig(), say=_say, quick=args.quick)
+        _say(f"report: {out / 'coordination.md'}, {out / 'coordination.json'}")
+        return 0
     run_swarm(out, SwarmConfig.quick() if args.quick else SwarmConfig(), say=_say)
     _say(f"report: {out / 'swarm.md'}, {out / 'swarm.json'}, {out / 'swarm_rounds.png'}")
     return 0

@@ -74,3 +74,60 @@ def onboard_report(mission) -> dict:
             "resyncs": sum(int(d.get("resyncs", 0)) for d in drones.values()),
             "disagreement_rounds": max((int(d.get("disagreement_rounds", 0))
                                         for d in drones.values()), default=0)}
+
+
+def replay_paths(scenario, paths: dict, policy: str = "replay"):
+    """The ``headless.MissionResult`` of a mission flown onboard, rebuilt from a drone's
+    final replica paths (``{uid: [[x, y], ...]}``, one cell a step from the UAV's start):
+    the world of the same scenario and seed stepped with those moves, so summary.json (its
+    audit, trajectories, coverage) can be written when the ground died before it recorded
+    the mission."""
+    from uav_coverage_core.world.compact import compact_masks
+    from uav_coverage_core.world.world import World
+
+    from .headless import MissionResult, StepRecord
+
+    world = World(scenario)
+    result = MissionResult(scenario, policy, world, initial_obstacles=world.obstacles.copy())
+    result.positions.append(dict(world.positions()))
+    compact = compact_masks(world.static)
+    while not world.done:
+        t = world.step
+        before = dict(world.positions())
+        moves = {}
+        for uid in before:
+            p = paths.get(str(uid)) or paths.get(uid) or []
+            flown = len(world.uavs[uid].path)        # its next cell is the path's next one
+            if len(p) > flown:
+                moves[uid] = tuple(p[flown])
+        obstacles_before = compact(world.obstacles)
+        world.apply(moves)
+        if world.step > 10 * scenario.max_steps:
+            break
+        result.records.append(StepRecord(
+            t, before, {u: world.uavs[u].radius for u in before}, moves, {},
+            {u: world.uavs[u].path[-1] for u in before}, dict(world.positions()),
+            obstacles_before, compact(world.obstacles), 0.0))
+        result.positions.append(dict(world.positions()))
+    return result
+
+
+def summary_from_drones(mission, scenario, policy: str, wall_s: float = 0.0):
+    """summary.json's fields from the drones' replicas (``replay_paths`` of the first drone
+    that finished with its paths), for an onboard mission whose ground recorded no state;
+    None when it is not one or no drone finished."""
+    from .headless import summary
+
+    if getattr(mission, "coordination", "ground") != "onboard":
+        return None
+    for uid in mission.uav_ids:
+        try:
+            st = json.loads(mission.drone_status_path(uid).read_text())
+        except (OSError, ValueError):
+            continue
+        if st.get("paths"):
+            data = summary(replay_paths(scenario, st["paths"], policy))
+            data["wall_time_s"] = float(wall_s)
+            data.setdefault("ros", {})["summary_from"] = f"uav{uid}'s replica"
+            return data
+    return None

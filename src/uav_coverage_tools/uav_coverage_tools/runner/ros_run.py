@@ -141,8 +141,12 @@ def _fly(args, wrap=None) -> int:
     try:
         data = summary_from_bag(mission.bag_dir, scenario, args.policy, wall_s=wall_s)
     except ValueError as e:        # a bag with no state to read (one line, not a traceback)
-        print(f"uav-coverage run --ros: error: {e} (logs: {out / 'logs'})", file=sys.stderr)
-        return 1
+        from .ros_onboard import summary_from_drones
+        data = summary_from_drones(mission, scenario, args.policy, wall_s)   # onboard only
+        if data is None:
+            print(f"uav-coverage run --ros: error: {e} (logs: {out / 'logs'})", file=sys.stderr)
+            return 1
+        data.setdefault("warnings", []).append(f"{e}: summary from the drones' replicas")
     from .ros_summary import add_flight
     tracks = add_flight(data, mission.flight_path)   # the world followed the vehicles
     if recorder is not None:
