@@ -19,9 +19,9 @@ DEADLINE_RANGE_S = (0.01, 60.0)    # [s] the values the simulator's intent_deadl
 # [s] the mission's first round waits this long for its first intents (both coordinations):
 # the first decisions are cold and, on a lossy link, the first state or intent may need a
 # resend; seen: every intent of round 1 0.16-0.21 s past a 1 s deadline at 35 ms, 8 % loss,
-# and onboard, policy nodes that opened their first round 2.6 s apart on 2 busy cores (the
-# deciding nodes wait half of it for the UAVs ahead in that round). It costs only where an
-# intent of the first round never comes (a node that is not there): once.
+# and onboard, policy nodes that opened their first round 2.6 to 5 s apart on 2 busy cores
+# (onboard, the deciding nodes wait 0.9 of it for the UAVs ahead in that round). It costs
+# only where an intent of the first round never comes (a node that is not there): once.
 FIRST_ROUND_DEADLINE_S = 10.0
 
 

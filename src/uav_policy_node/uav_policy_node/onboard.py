@@ -18,6 +18,8 @@ from uav_coverage_ros.intent_cdr import IntentKey
 from uav_coverage_ros.replica_wiring import ReplicaWiring
 from uav_coverage_ros.world_params import load_world
 
+FIRST_CHAIN_SHARE = 0.9   # the first round's chain wait, of first_round_deadline_s
+
 
 class Onboard:
     def __init__(self, node):
@@ -31,7 +33,7 @@ class Onboard:
                                     on_round=self._on_round, on_closed=self._on_closed,
                                     on_conflict=self._on_conflict)
         self.status_file = p["status_file"]
-        self.first_timer = node.create_timer(p["first_round_deadline_s"] / 2,
+        self.first_timer = node.create_timer(FIRST_CHAIN_SHARE * p["first_round_deadline_s"],
                                              self._on_first_wait)
         self.first_timer.cancel()
         self.round_t = None
@@ -52,10 +54,11 @@ class Onboard:
             return
         view = rep.decision_view(node.p["chaining"], node.p["wave_rule"])
         first = self.wiring._first()
-        # the first round's chain wait is half its longer deadline: the drones' nodes start
-        # at different times, and one that decided without the UAVs ahead would not fly
-        # the headless mission
-        node.chain.deadline_s = (node.p["first_round_deadline_s"] / 2 if first
+        # the first round's chain wait is nearly its whole longer deadline: the drones' nodes
+        # open it seconds apart on busy cores (seen: 5 s at 8 drones on 2 cores), and one
+        # that decided without the UAVs ahead would not fly the headless mission; the
+        # round's own deadline restarts with every intent, so its decision still counts
+        node.chain.deadline_s = (FIRST_CHAIN_SHARE * node.p["first_round_deadline_s"] if first
                                  else node.p["intent_deadline_s"])
         choice = node.chain.on_state(view)
         if node.chain.waiting:

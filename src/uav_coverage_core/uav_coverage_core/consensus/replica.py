@@ -40,6 +40,7 @@ from .fingerprint import world_fingerprint
 from .world_codec import decode_world, encode_world
 
 FAIL, JOIN, RETURN = "fail", "join", "return"
+AHEAD_STEPS = 3          # [steps] intents this far ahead of the round mean: take a peer's state
 RETURN_MARGIN = 4        # [steps] a return applies this many steps after the state it follows
 
 
@@ -168,11 +169,13 @@ class Replica:
         return r.offer(uav_id, step, cell, attempt, plan_fp)
 
     def ahead(self) -> Optional[int]:
-        """When intents were heard for a step past this round's next one, or (while this
-        drone holds for want of peers) for any later step: the UAV to take the state from."""
+        """When intents were heard for a step more than ``AHEAD_STEPS`` past this round's,
+        or (while this drone holds for want of peers) for any later step: the UAV to take the
+        state from. Closer than that, the intents it holds let it catch up by itself (a state
+        over a lossy radio takes longer than a few rounds)."""
         newest = max(self.heard, default=-1)
         step = self.world.step
-        if newest <= step or (newest == step + 1 and not self.held_rounds):
+        if newest <= step or (newest <= step + AHEAD_STEPS and not self.held_rounds):
             return None
         return self.agreed(newest)[1]
 

@@ -96,10 +96,27 @@ def _round_stats(bag: Path) -> dict:
     missing = sum(1 for s in rec.steps if s.status is not None and len(s.status.missing))
     everyone = sum(1 for s in rec.steps if s.status is not None and len(s.status.alive)
                    and set(s.status.missing) >= set(s.status.alive))
+    drone = _intent_rounds(bag)
     return {"median_ms": float(np.median(rounds)) if rounds else None,
-            "all_missing_rounds": everyone,
+            "all_missing_rounds": everyone, **drone,
             "p95_ms": float(np.percentile(rounds, 95)) if rounds else None,
             "rounds": len(rounds), "missing_rounds": missing}
+
+
+def _intent_rounds(bag: Path) -> dict:
+    """The round time as the drones flew it, whoever ran the rounds: the time between the
+    first intents (their decision stamps) of two consecutive steps [ms], median and p95."""
+    from uav_coverage_core.bags.reader import _decoded
+    from uav_coverage_core.topics import INTENT_TOPIC
+
+    first: dict[int, float] = {}
+    for _, _, m in _decoded(bag, {INTENT_TOPIC})[0]:
+        t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+        first[int(m.step)] = min(first.get(int(m.step), t), t)
+    steps = sorted(first)
+    gaps = [(first[b] - first[a]) * 1e3 for a, b in zip(steps, steps[1:]) if b == a + 1]
+    return {"drone_median_ms": float(np.median(gaps)) if gaps else None,
+            "drone_p95_ms": float(np.percentile(gaps, 95)) if gaps else None}
 
 
 def fly(n: int, link: Optional[str], chaining: str, discovery: str, out: Path,

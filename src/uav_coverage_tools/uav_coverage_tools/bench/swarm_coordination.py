@@ -83,14 +83,16 @@ def _line(r: dict) -> str:
     if "error" in r:
         return f"error: {r['error']}"
     ob = r.get("onboard") or {}
-    return (f"round median {fmt(r.get('median_ms'))} ms, p95 {fmt(r.get('p95_ms'))} ms, rx/drone"
+    return (f"drones' round median {fmt(r.get('drone_median_ms'))} ms, p95 "
+            f"{fmt(r.get('drone_p95_ms'))} ms; ground's {fmt(r.get('median_ms'))} ms, rx/drone"
             f"/round {fmt(r.get('rx_bytes_per_drone_round'), 0)} B, steps {r.get('steps')}, "
             f"all-missing rounds {r.get('all_missing_rounds')}, equal "
             f"{r.get('equal_to_loopback')}, onboard {ob}")
 
 
 def report_table(result: dict) -> str:
-    header = ["case", "link", "coordination", "round median [ms]", "round p95 [ms]",
+    header = ["case", "link", "coordination", "round median / p95 [ms] (drones)",
+              "ground's round median / p95 [ms]",
               "rounds missing a UAV", "rounds all missed", "rx B/drone/round (max)",
               "steps to tau (drones)", "violations", "= loopback", "resyncs", "agree"]
     rows = []
@@ -103,8 +105,10 @@ def report_table(result: dict) -> str:
         ob = r.get("onboard") or {}
         rx = r.get("rx_bytes_per_drone_round")
         eq = r.get("equal_to_loopback")
-        rows.append([case, r["link"], r.get("coordination", "ground"), fmt(r["median_ms"]),
-                     fmt(r["p95_ms"]), r["missing_rounds"], r.get("all_missing_rounds"),
+        rows.append([case, r["link"], r.get("coordination", "ground"),
+                     f"{fmt(r.get('drone_median_ms'))} / {fmt(r.get('drone_p95_ms'))}",
+                     f"{fmt(r['median_ms'])} / {fmt(r['p95_ms'])}",
+                     r["missing_rounds"], r.get("all_missing_rounds"),
                      "-" if rx is None else f"{rx:.0f} ({r['rx_bytes_per_drone_round_max']:.0f})",
                      f"{r['steps']}" + (f" ({ob.get('steps_to_threshold')})" if ob else ""),
                      r["violations"], "-" if eq is None else ("yes" if eq else "no"),
