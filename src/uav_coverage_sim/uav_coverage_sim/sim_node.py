@@ -225,8 +225,8 @@ class SimNode(Node):
             self.get_logger().warning(f"/swarm/intents: {e}", throttle_duration_sec=5.0)
             return
         verdict = r.offer(k.uav_id, k.step, (k.x, k.y), k.attempt, k.plan_fingerprint)
-        if verdict == "accepted" and not r.complete:
-            self._arm_deadline()     # the round waits intent_deadline_s for the next one
+        if verdict == "accepted" and not r.complete:   # the round waits for the next one
+            self._arm_deadline(first=r.step == 0)
         if verdict == "stale":
             self._send_rejection(stale_conflict(k.uav_id, k.step, (k.x, k.y), k.attempt, r.step),
                                  k.step)
