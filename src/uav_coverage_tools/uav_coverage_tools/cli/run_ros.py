@@ -26,7 +26,8 @@ def ros_options(args: argparse.Namespace, scenario) -> RosRunOptions:
         student_model=args.student_model, mavlink=args.mavlink,
         mavlink_params=dict(getattr(args, "mavlink_params", None) or {}),
         mavlink_linger_s=float(getattr(args, "mavlink_linger", None) or 0.0),
-        wait_for_arrival=bool(args.wait_for_arrival), teacher=teacher)
+        wait_for_arrival=bool(args.wait_for_arrival), teacher=teacher,
+        coordination=getattr(args, "coordination", None))
 
 
 def fly_ros(args: argparse.Namespace, scenario) -> int:
@@ -36,6 +37,13 @@ def fly_ros(args: argparse.Namespace, scenario) -> int:
     from .cmd_run import LLM_POLICY, _out_dir, make_llm_teacher
     from .hosts_args import hosts_mission
 
+    if getattr(args, "coordination", None) == "onboard" and args.policy == LLM_POLICY:
+        raise CliError("--coordination onboard: the live teacher decides for every UAV from "
+                       "the ground, so --policy llm needs --coordination ground")
+    if getattr(args, "coordination", None) == "onboard" and getattr(args, "wait_for_arrival",
+                                                                    None):
+        raise CliError("--coordination onboard does not wait for the vehicles yet: drop "
+                       "--wait-for-arrival or use --coordination ground")
     run_checks.check_ros_policy(args.policy)   # an offline teacher: refused here
     run_checks.check_domain_env()
     run_checks.check_ros_limits(scenario, args.policy, bool(args.mavlink))

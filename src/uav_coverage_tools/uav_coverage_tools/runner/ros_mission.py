@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Optional
 
 from uav_coverage_core.planners.waves import STRICT, rule_for
+from .ros_onboard import OnboardMission
 from uav_coverage_core import swarm_rules
 from uav_coverage_core.swarm_rules import DEADLINE_RANGE_S, SIM_DEADLINE_S
 
@@ -72,7 +73,7 @@ def teacher_deadlines(backend: str, n_uavs: int) -> tuple[float, float]:
 
 
 @dataclass
-class RosMission:
+class RosMission(OnboardMission):
     """The processes of one mission over ROS. Use as a context manager (stops everything)."""
 
     scenario_path: Path
@@ -101,6 +102,8 @@ class RosMission:
     warned: set = field(default_factory=set)
     recorder_restarts: list = field(default_factory=list)   # ``ros_recorder``: [{step, ...}]
     logs_cleared: bool = False             # ``clear_logs`` ran for this run
+    coordination: str = "ground"           # onboard: the drones apply the rounds (consensus)
+    warned_t: dict = field(default_factory=dict)   # monotonic [s] a condition was first seen
 
     @property
     def bag_dir(self) -> Path:
@@ -160,6 +163,8 @@ class RosMission:
         if self.env is None:
             self.env = self.child_env()
         self.status_path.unlink(missing_ok=True)
+        for uid in self.uav_ids:
+            self.drone_status_path(uid).unlink(missing_ok=True)
         self.flight_path.unlink(missing_ok=True)
         self.clear_logs()
         if self.mavlink == "sim":                    # --mavlink sim: our vehicle model per UAV
@@ -180,13 +185,13 @@ class RosMission:
         else:
             for uid in self.uav_ids:
                 self.start_policy(uid)
-            n_subs, n_pubs = len(self.uav_ids), 0    # 0: one per UAV flying at step 0
+            # 0: one per UAV flying at step 0; onboard no drone subscribes the ground's state
+            n_subs = 0 if self.coordination == "onboard" else len(self.uav_ids)
+            n_pubs = 0
         for uid, argv in self.bridges:
             self._start_cmd(f"bridge{uid}", argv)
         n_subs += len(self.bridges) + (1 if self.record else 0)
-        # decision waves with the narrowest reach rule the deciders need (planners.waves)
-        rule = rule_for([self.policy if self.teacher_params is None else "llm"])
-        sim = {"chaining": "strict" if rule == STRICT else "waves", "wave_rule": rule,
+        sim = {**self.chain_params(), "coordination": self.coordination,
                "scenario": str(self.scenario_path), "intent_deadline_s": float(self.deadline_s),
                "max_retries": int(self.max_retries), "step_period_s": float(self.step_period_s),
                "linger_s": float(self.linger_s), "status_file": str(self.status_path),
@@ -254,6 +259,14 @@ class RosMission:
                 return -1.0       # the simulator reports the bad file
         return sep
 
+    def chain_params(self) -> dict:
+        """The simulator's chaining and wave rule: decision waves with the narrowest reach
+        rule the deciders need (planners.waves), unless ``sim_params`` names them."""
+        rule = rule_for([self.policy if self.teacher_params is None else "llm"])
+        out = {"chaining": "strict" if rule == STRICT else "waves", "wave_rule": rule}
+        out.update({k: self.sim_params[k] for k in out if k in self.sim_params})
+        return out
+
     def start_policy(self, uid: int) -> NodeProcess:
         """(Re)start the policy node of UAV ``uid`` in namespace ``/uav<uid>``."""
         wait = (self.chain_wait_s if self.chain_wait_s is not None
@@ -265,7 +278,8 @@ class RosMission:
                   "min_separation": self.min_separation(),
                   # every node shares this host's cores: no work ahead of the UAV whose turn
                   # it is (policy_node's prepare_while_waiting)
-                  "prepare_while_waiting": False, **self.policy_params}
+                  "prepare_while_waiting": False, **self.onboard_params(uid),
+                  **self.policy_params}
         self.killed.discard(f"uav{uid}")
         return self._start(f"uav{uid}", "uav_policy_node", "policy_node",
                            namespace=f"/uav{uid}", params=params)
@@ -281,9 +295,16 @@ class RosMission:
     def status(self) -> Optional[dict]:
         """The simulator's latest status (None before its first step)."""
         try:
-            return json.loads(self.status_path.read_text())
+            status = json.loads(self.status_path.read_text())
         except (OSError, ValueError):
-            return None
+            status = None
+        if self.coordination == "onboard":   # the drones lead; the ground may lag or be gone
+            drones = self.drones_status()
+            if drones is not None and (status is None or "sim" in self.killed
+                                       or drones["step"] > status["step"]):
+                status = {**(status or {}), **drones, "done": self._ground_caught_up(
+                    drones, status)}
+        return status
 
     def check_nodes(self, status: Optional[dict]) -> None:
         """RosMissionError when the simulator, the recorder, the teacher or a policy node

@@ -42,6 +42,7 @@ class RosRunOptions:
     mavlink_linger_s:  [s] bridges kept up after the mission.
     wait_for_arrival:  a round also waits for the vehicles to reach their cells.
     teacher:           set with ``policy == "llm"``.
+    coordination:      ``ground`` | ``onboard`` (docs/onboard.md); None: the runner's default.
     """
 
     scenario: Scenario
@@ -58,3 +59,4 @@ class RosRunOptions:
     mavlink_linger_s: float = 0.0
     wait_for_arrival: bool = False
     teacher: Optional[TeacherOptions] = None
+    coordination: Optional[str] = None

@@ -64,6 +64,8 @@ def mission_of(opts: RosRunOptions, flown: Path, out: Path,
         extra["policy_params"] = {"model_path": str(opts.student_model)}
     if opts.chaining:      # run --chaining strict|waves
         extra.setdefault("sim_params", {})["chaining"] = str(opts.chaining)
+    if opts.coordination:  # run --coordination onboard|ground
+        extra["coordination"] = str(opts.coordination)
     return RosMission(flown, out, policy=opts.policy, uav_ids=ids,
                       record_values=bool(opts.record_values), **extra)
 
@@ -141,8 +143,12 @@ def _fly(opts: RosRunOptions, wrap=None) -> int:
     try:
         data = summary_from_bag(mission.bag_dir, scenario, opts.policy, wall_s=wall_s)
     except ValueError as e:        # a bag with no state to read (one line, not a traceback)
-        print(f"uav-coverage run --ros: error: {e} (logs: {out / 'logs'})", file=sys.stderr)
-        return 1
+        from .ros_onboard import summary_from_drones
+        data = summary_from_drones(mission, scenario, opts.policy, wall_s)   # onboard only
+        if data is None:
+            print(f"uav-coverage run --ros: error: {e} (logs: {out / 'logs'})", file=sys.stderr)
+            return 1
+        data.setdefault("warnings", []).append(f"{e}: summary from the drones' replicas")
     from .ros_summary import add_flight
     tracks = add_flight(data, mission.flight_path)   # the world followed the vehicles
     if recorder is not None:
@@ -154,6 +160,10 @@ def _fly(opts: RosRunOptions, wrap=None) -> int:
     data["ros"] = {"domain_id": mission.domain.id, "bag": str(mission.bag_dir),
                    "logs": str(out / "logs"), **data.get("ros", {})}
     data["ros"].update(getattr(mission, "report", dict)())   # --hosts: namespaces, faults
+    data["ros"]["coordination"] = mission.coordination
+    if mission.coordination == "onboard":
+        from .ros_onboard import onboard_report
+        data["ros"]["onboard"] = onboard_report(mission)
     from .ros_guard import deadline_warning
     late = deadline_warning(data, mission.deadline_s)
     data["ros"]["intent_deadline_s"] = float(mission.deadline_s)
