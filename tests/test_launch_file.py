@@ -14,7 +14,8 @@ ROOT = Path(__file__).resolve().parents[1]
 LAUNCH = ROOT / "src" / "uav_coverage_bringup" / "launch"
 SWARM_ARGS = {"scenario": "", "backend": "onnx", "intent_deadline_s": "1.0", "bag": "",
               "model_path": "/m/student.onnx", "step_period_s": "0.0", "seed": "-1",
-              "chaining": "waves", "decision_order": "", "params_file": ""}
+              "chaining": "waves", "decision_order": "", "params_file": "",
+              "coordination": "ground"}
 
 
 class Recorded:
@@ -103,6 +104,20 @@ def test_the_arguments_reach_the_simulator(launch_file, tmp_path):
     assert (params["step_period_s"], params["seed"], params["chaining"],
             params["decision_order"]) == (0.25, 9, "strict", "waves")
     assert all(p.kwargs["parameters"][1] == str(more.resolve()) for p in policies)
+
+
+def test_onboard_coordination_gives_every_drone_the_world_it_replicates(launch_file):
+    Config.values.update(coordination="onboard", seed="9", intent_deadline_s="2.0")
+    sim, *policies = launch_file._swarm(context=None)
+    assert sim.kwargs["parameters"][-1]["coordination"] == "onboard"
+    for p in policies:
+        params = p.kwargs["parameters"][-1]
+        assert params["coordination"] == "onboard" and params["world_seed"] == 9
+        assert params["scenario"] == sim.kwargs["parameters"][-1]["scenario"]
+        assert params["round_deadline_s"] == 2.0 and params["wait_for_publishers"] == 2
+    Config.values["decision_order"] = "waves"
+    with pytest.raises(ValueError, match="set it in the scenario file"):
+        launch_file._swarm(context=None)
 
 
 def test_an_installed_scenario_is_found_by_name_from_any_folder(launch_file, share,

@@ -3,7 +3,7 @@
     ros2 launch uav_coverage_bringup swarm.launch.py scenario:=demo.yaml \
         [backend:=greedy|onnx|...] [model_path:=/path/to/student.onnx] [intent_deadline_s:=1.0] \
         [step_period_s:=0.0] [seed:=-1] [chaining:=waves|strict] [decision_order:=id|waves] \
-        [params_file:=/path/to/more.yaml] [bag:=/path/to/new_bag_folder]
+        [coordination:=ground|onboard] [params_file:=/path/to/more.yaml] [bag:=/path/to/new_bag_folder]
 
 ``scenario`` is a file, or the name of one this package installs (share/.../scenarios), so the
 line above works from any folder. One policy node runs per UAV the scenario names, its joins
@@ -55,12 +55,14 @@ def _swarm(context):
     seed = la.number("seed", _arg(context, "seed"), "7", kind=int)
     chaining = la.choice("chaining", _arg(context, "chaining"), ("waves", "strict"))
     order = la.choice("decision_order", _arg(context, "decision_order"), ("", "id", "waves"))
+    coordination = la.choice("coordination", _arg(context, "coordination"), ("ground", "onboard"))
     extra = _arg(context, "params_file")
     bag = _arg(context, "bag")
     model = _arg(context, "model_path")
     ids = mission_uav_ids(load_scenario(scenario))
     sim_params = {"scenario": scenario, "intent_deadline_s": deadline, "step_period_s": period,
                   "seed": seed, "chaining": chaining, "decision_order": order,
+                  "coordination": coordination,
                   "wait_for_subscribers": len(ids) + (1 if bag else 0)}
     actions = [Node(package="uav_coverage_sim", executable="sim_node", output="screen",
                     parameters=[*la.params_files(_config("sim.yaml"), extra), sim_params],
@@ -72,6 +74,13 @@ def _swarm(context):
               "prepare_while_waiting": False}
     if model:      # else the node's own choice (swarm_rules.choose_model)
         policy["model_path"] = model
+    if coordination == "onboard":   # every drone applies the rounds to its own replica
+        policy.update(coordination="onboard", scenario=scenario, world_seed=seed,
+                      round_deadline_s=deadline, chaining=chaining,
+                      wait_for_publishers=len(ids))
+        if order:
+            raise ValueError("launch argument 'decision_order' with coordination:=onboard: "
+                             "set it in the scenario file (every drone reads that file)")
     for uid in ids:
         actions.append(Node(
             package="uav_policy_node", executable="policy_node", namespace=f"uav{uid}",
@@ -113,6 +122,10 @@ def generate_launch_description():
         DeclareLaunchArgument("decision_order", default_value="",
                               description="who decides first each step: id or waves; empty: "
                                           "the scenario's"),
+        DeclareLaunchArgument("coordination", default_value="ground",
+                              description="ground: the simulator runs every round; onboard: "
+                                          "every drone applies the rounds to its own replica, "
+                                          "the simulator only observes (docs/onboard.md)"),
         DeclareLaunchArgument("params_file", default_value="",
                               description="a parameter YAML applied to every node on top of "
                                           "params/<node>.yaml; empty: none"),

@@ -3,7 +3,6 @@ they load: a policy node (and the ground observer) starts its replica from the s
 file and overrides as the simulator's ``World`` (``uav_coverage_sim.sim_params``)."""
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 from uav_coverage_core.planners.waves import RULES
@@ -39,26 +38,31 @@ PARAMS = (
 )
 
 
-def load_world(p: dict, min_separation: float = -1.0) -> World:
-    """The world of parameter ``scenario`` with the ``world_seed`` / ``max_steps`` /
-    ``min_separation`` overrides; ParamError naming the parameter."""
+def scenario_world(path: str, seed: int = -1, max_steps: int = -1, decision_order: str = "",
+                   min_separation: float = -1.0, needed_for: str = "") -> World:
+    """The world of scenario file ``path`` with a node's overrides (negative or empty: the
+    scenario's; ``Scenario.with_overrides``): the simulator's world and every onboard replica
+    are made here. ParamError naming parameter ``scenario``."""
     from uav_coverage_core.scenario.loader import load_scenario
 
-    path = p["scenario"]
     if not path:
-        raise ParamError("parameter 'scenario' is required with coordination:=onboard: the "
-                         "path of the scenario YAML file the swarm flies")
+        raise ParamError(f"parameter 'scenario' is required{needed_for}: the path of a "
+                         "scenario YAML file")
     if not Path(path).is_file():
         raise ParamError(f"parameter 'scenario': no such file {path}")
     try:
         scenario = load_scenario(path)
     except ValueError as e:
         raise ParamError(f"parameter 'scenario' ({path}) does not validate: {e}") from None
-    changes = {}
-    if p["world_seed"] >= 0:
-        changes["seed"] = p["world_seed"]
-    if p["max_steps"] > 0:
-        changes["max_steps"] = p["max_steps"]
-    if min_separation >= 0:
-        changes["min_separation"] = float(min_separation)
-    return World(dataclasses.replace(scenario, **changes) if changes else scenario)
+    return World(scenario.with_overrides(
+        seed=seed if seed >= 0 else None, max_steps=max_steps if max_steps > 0 else None,
+        decision_order=decision_order or None,
+        min_separation=min_separation if min_separation >= 0 else None))
+
+
+def load_world(p: dict, min_separation: float = -1.0) -> World:
+    """The replica's world: parameter ``scenario`` with the ``world_seed`` / ``max_steps`` /
+    ``min_separation`` overrides; ParamError naming the parameter."""
+    return scenario_world(p["scenario"], p["world_seed"], p["max_steps"],
+                          min_separation=min_separation,
+                          needed_for=" with coordination:=onboard (the world every drone flies)")

@@ -6,7 +6,6 @@ overrides, or raises ``ParamError`` naming the parameter and what to fix.
 """
 from __future__ import annotations
 
-from pathlib import Path
 
 from uav_coverage_core.planners.waves import RULES
 from uav_coverage_core.swarm_rules import DEADLINE_RANGE_S, FIRST_ROUND_DEADLINE_S, SIM_DEADLINE_S
@@ -78,23 +77,11 @@ PARAMS = (
 
 def load_world(p: dict) -> World:
     """The world of parameter ``scenario`` with the ``seed`` / ``max_steps`` /
-    ``decision_order`` / ``min_separation`` overrides (``Scenario.with_overrides``)."""
-    from uav_coverage_core.scenario.loader import load_scenario
+    ``decision_order`` / ``min_separation`` overrides (``world_params.scenario_world``)."""
+    from uav_coverage_ros.world_params import scenario_world
 
-    path = p["scenario"]
-    if not path:
-        raise ParamError("parameter 'scenario' is required: the path of a scenario YAML file")
-    if not Path(path).is_file():
-        raise ParamError(f"parameter 'scenario': no such file {path}")
-    try:
-        scenario = load_scenario(path)
-    except ValueError as e:
-        raise ParamError(f"parameter 'scenario' ({path}) does not validate: {e}") from None
     if p["follow_vehicles"] and not p["wait_for_arrival"]:
         raise ParamError("parameter 'follow_vehicles' needs wait_for_arrival: true (the world "
                          "follows the vehicles at the close of the rounds that wait for them)")
-    return World(scenario.with_overrides(
-        seed=p["seed"] if p["seed"] >= 0 else None,
-        max_steps=p["max_steps"] if p["max_steps"] > 0 else None,
-        decision_order=p["decision_order"] or None,
-        min_separation=p["min_separation"] if p["min_separation"] >= 0 else None))
+    return scenario_world(p["scenario"], p["seed"], p["max_steps"], p["decision_order"],
+                          p["min_separation"])
