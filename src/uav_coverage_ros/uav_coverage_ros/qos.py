@@ -47,6 +47,11 @@ INTENTS_KEPT = QoSProfile(depth=8, reliability=ReliabilityPolicy.RELIABLE,
 # held one round of 8 drones and a reader a round late lost intents
 INTENTS_KEPT_READER = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# the ground observer's reader: nobody waits for it, so on a loaded ground computer it may
+# fall many rounds behind the drones; its history (memory on the ground, nothing on the radio)
+# holds 10,000 intents, so it still applies every round and its bag misses no step
+OBSERVER_INTENTS = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # one drone's intent writer: an intent a round (and its retries), so a few rounds of history;
 # depth 100 made a healed drone's peers resend up to 100 old intents each over the radio
 # (every drone's radio busy for rounds: the healed-partition stall). Readers keep INTENTS.

@@ -31,6 +31,8 @@ from . import messages
 from .flight import write_json
 from .sim_params import PARAMS, load_world
 
+OBSERVER_DEADLINE_FACTOR = 5   # the observer's round deadline: this many drones' deadlines
+
 EVENT_MARGIN = 4          # [steps] a failure or join applies this many steps after the ground's
 
 
@@ -49,12 +51,15 @@ class ObserverNode(Node):
         self.cov_pub = pub(OccupancyGrid, "/coverage")
         self.marker_pub = (pub(MarkerArray, "/swarm/markers")
                            if self.p["publish_markers"] else None)
-        self.wiring = ReplicaWiring(self, self.replica, deadline_s=self.p["intent_deadline_s"],
+        # nobody waits for the observer: it waits longer than the drones for a late intent
+        # (a loaded ground computer), so it closes a round as they did, not on its own clock
+        self.wiring = ReplicaWiring(self, self.replica,
+                                    deadline_s=OBSERVER_DEADLINE_FACTOR * self.p["intent_deadline_s"],
                                     first_deadline_s=self.p["first_round_deadline_s"],
                                     on_round=self._on_round, on_closed=self._on_closed,
                                     ahead_wait_s=OBSERVER_AHEAD_WAIT_S)
         self.create_subscription(Intent, INTENT_TOPIC, self._on_intent,
-                                 qos.INTENTS_KEPT_READER, raw=True,
+                                 qos.OBSERVER_INTENTS, raw=True,
                                  event_callbacks=NO_SUB_EVENTS)
         self.create_subscription(SwarmSync, SYNC_TOPIC, self._count_sync, qos.SYNC,
                                  event_callbacks=NO_SUB_EVENTS)

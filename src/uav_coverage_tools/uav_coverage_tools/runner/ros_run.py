@@ -149,6 +149,8 @@ def _fly(opts: RosRunOptions, wrap=None) -> int:
             print(f"uav-coverage run --ros: error: {e} (logs: {out / 'logs'})", file=sys.stderr)
             return 1
         data.setdefault("warnings", []).append(f"{e}: summary from the drones' replicas")
+    else:
+        data = _drones_if_ground_fell_behind(mission, scenario, opts.policy, wall_s, data)
     from .ros_summary import add_flight
     tracks = add_flight(data, mission.flight_path)   # the world followed the vehicles
     if recorder is not None:
@@ -189,6 +191,28 @@ def _fly(opts: RosRunOptions, wrap=None) -> int:
         print(f"teacher bag: {mission.teacher_bag_dir}")
     print("outputs: " + ", ".join(str(p) for p in paths.values()))
     return 0
+
+
+def _drones_if_ground_fell_behind(mission, scenario, policy: str, wall_s: float,
+                                  data: dict) -> dict:
+    """Onboard coordination: the drones' replicas are the mission, the ground's bag only what
+    the observer saw. When the bag stops short of the drones' end (the ground killed, or
+    fallen behind and resynced, leaving steps out) or holds other moves, the summary is the
+    drones' (``summary_from_drones``), with a warning; else the bag's."""
+    from .ros_onboard import summary_from_drones
+
+    drones = summary_from_drones(mission, scenario, policy, wall_s)
+    if drones is None:
+        return data
+    same = (drones["trajectories"] == data.get("trajectories")
+            and drones["steps_run"] == data.get("steps_run"))
+    if same:
+        return data
+    drones.setdefault("warnings", []).append(
+        f"the ground's bag holds steps 0-{data.get('steps_run')} and differs from the drones' "
+        f"mission (to step {drones['steps_run']}): the summary is the drones' replicas'")
+    drones["ros"] = {**data.get("ros", {}), **drones.get("ros", {})}
+    return drones
 
 
 def _teacher_costs(bag_dir: Path) -> dict:
