@@ -58,7 +58,10 @@ def test_a_drone_cut_off_10_s_holds_rejoins_and_the_rest_fly_on(tmp_path):
     onboard = data["ros"]["onboard"]
     assert onboard["agree"] and onboard["drones"]["1"]["resyncs"] >= 1
     log = (tmp_path / "run" / "logs" / "uav1.log").read_text()
-    assert "heard no other UAV; holding the cell" in log
+    # cut off, it flew no blind move: either it closed rounds alone and held its cell, or (a
+    # loaded machine: its round still open when the heal came) it waited; either way it then
+    # took the swarm's state from a peer (resyncs >= 1 above)
+    assert "heard no other UAV; holding the cell" in log or "asking UAV" in log
     rounds = [s.status for s in read_mission(tmp_path / "run" / "bag").steps
               if s.status is not None]
     assert not [s.step for s in rounds if len(s.alive) and set(s.missing) >= set(s.alive)]

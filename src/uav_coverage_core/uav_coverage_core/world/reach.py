@@ -108,6 +108,9 @@ class MoveGraph:
 
 _GRAPHS: dict = {}      # (shape, free bytes, radius) -> (MoveGraph, components or None)
 GRAPHS_MAX = 64
+GRAPH_CELLS_MAX = 2_000_000   # [cells] and at most this many cells over all kept graphs: on a
+                              # 500 x 500 map whose free cells change every step (dynamic
+                              # obstacles) 64 graphs held 6 MB
 
 
 def move_graph(free: np.ndarray, radius: int) -> MoveGraph:
@@ -130,7 +133,7 @@ def _graph_entry(free: np.ndarray, radius: int) -> list:
     key = (free.shape, np.packbits(free).tobytes(), int(radius))
     entry = _GRAPHS.get(key)
     if entry is None:
-        if len(_GRAPHS) >= GRAPHS_MAX:
+        if len(_GRAPHS) >= min(GRAPHS_MAX, max(1, GRAPH_CELLS_MAX // max(free.size, 1))):
             _GRAPHS.clear()
         entry = _GRAPHS[key] = [MoveGraph(free, radius), None]
     return entry
