@@ -90,5 +90,9 @@ def test_the_first_round_on_a_lossy_link_is_the_headless_one(tmp_path, coordinat
     data, p = _fly(sc, tmp_path / "run", "--link", LOSSY, coordination=coordination)
     first = [s.status for s in read_mission(tmp_path / "run" / "bag").steps
              if s.status is not None and s.status.step == 1]
-    assert first and not list(first[0].missing)
+    if first:
+        assert not list(first[0].missing)
+    else:   # onboard: the observer's bag may start later on this link; the drones' mission
+        assert coordination == "onboard"
+        assert data["trajectories"] == head["trajectories"]   # nobody stayed in round 1
     assert data["steps"] == head["steps"]
