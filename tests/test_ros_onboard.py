@@ -36,8 +36,15 @@ def domain():
     d.release()
 
 
-def _drones(mission):
-    return [json.loads(mission.drone_status_path(u).read_text()) for u in mission.uav_ids]
+def _drones(mission, wait_s: float = 15.0):
+    """Every drone's last status; the mission ends when the most advanced drone is done, so
+    wait (up to ``wait_s``) until each has written its final one."""
+    end = time.monotonic() + wait_s
+    while True:
+        out = [json.loads(mission.drone_status_path(u).read_text()) for u in mission.uav_ids]
+        if all(d.get("done") for d in out) or time.monotonic() > end:
+            return out
+        time.sleep(0.2)
 
 
 def test_onboard_flies_the_headless_mission(tmp_path, domain):
