@@ -163,3 +163,48 @@ def test_events_apply_at_their_step_everywhere():
     assert all({"step": 3, "join": 7, "cell": [10, 10]} in r.world.events_log for r in replicas)
     assert all(r.absent == {7} for r in replicas)
     assert len({r.fingerprint() for r in replicas}) == 1
+
+
+def _flown(scenario, steps):
+    """The world after ``steps`` greedy steps, and a copy of it at every step."""
+    world, planner, copies = World(scenario), make_planner("greedy"), []
+    for _ in range(steps):
+        copies.append(decode_world(scenario, encode_world(world))[0])
+        snap = world.snapshot()
+        claimed, moves = {}, {}
+        for uid in snap.order:
+            moves[uid] = claimed[uid] = decide_one(planner, snap, uid, dict(claimed)).cell
+        world.apply(moves)
+    return world, copies
+
+
+def test_the_steps_skipped_by_a_resync_are_rebuilt_from_the_adopted_paths():
+    from uav_coverage_core.consensus.replay import replay
+    sc = _scenario(events=(Event(5, join=UavSpec(9, 1, (8, 12))),))
+    target, copies = _flown(sc, 14)
+    start = copies[3]
+    before = world_fingerprint(start)
+    got = replay(start, target, lambda w: (w.step, w.positions(), world_fingerprint(w)))
+    assert world_fingerprint(start) == before            # the replica's own world untouched
+    assert [s for s, _, _ in got] == list(range(4, 14))
+    assert [(p, f) for _, p, f in got] == [(c.positions(), world_fingerprint(c))
+                                           for c in copies[4:14]]
+    assert 9 in got[-1][1]                               # the UAV that joined in the gap
+    assert replay(copies[13], target, lambda w: w.step) == []    # one step: nothing between
+
+
+def test_nothing_is_rebuilt_from_a_world_that_had_diverged():
+    from uav_coverage_core.consensus.replay import replay
+    sc = _scenario(dynamic=False)
+    target, copies = _flown(sc, 10)
+    wrong = copies[4]
+    u = wrong.uavs[0]
+    wrong.apply({0: (u.cell[0], u.cell[1] + 1)})        # not the move the swarm made
+    assert replay(wrong, target, lambda w: w.step) is None
+    assert replay(target, copies[4], lambda w: w.step) is None   # not a later state
+    # a world whose dynamic obstacles differ (same paths): the fingerprint says no
+    sc2 = _scenario()
+    target2, copies2 = _flown(sc2, 8)
+    other = copies2[2]
+    other.dynamic.rng = np.random.default_rng(12345)
+    assert replay(other, target2, lambda w: w.step) is None

@@ -62,17 +62,19 @@ def test_onboard_flies_the_headless_mission(tmp_path, domain):
     from uav_coverage_tools.runner.ros_onboard import summary_from_drones
     flown = summary_from_drones(m, load_scenario(sc), "greedy")
     assert flown["trajectories"] == head["trajectories"] and flown["steps"] == head["steps"]
-    # the ground observer's bag ends on the same cells; that it holds every step is open:
-    # one run in about four here, its replica diverged at step 1 and resynced at the end
-    assert {u: t[-1] for u, t in ros["trajectories"].items()} == \
-        {u: t[-1] for u, t in head["trajectories"].items()}
+    # the ground observer's bag holds every step of it: when the observer missed an intent
+    # (its reader matched a drone's writer late) it took a drone's state and published the
+    # steps between, rebuilt from that state's paths
+    assert ros["trajectories"] == head["trajectories"]
     drones = _drones(m)
     assert {(d["step"], d["fingerprint"]) for d in drones} == {(drones[0]["step"],
                                                                  drones[0]["fingerprint"])}
     assert all(d["resyncs"] == 0 and d["disagreement_rounds"] == 0 for d in drones)
     status = bag_messages(m.bag_dir, "/swarm/status")
     assert status[-1].coordination == "onboard" and status[-1].resyncs == 0
-    assert not bag_messages(m.bag_dir, "/swarm/sync")
+    # no drone asked for a state (the observer may have: nobody waits for it)
+    from uav_coverage_core.topics import GROUND_ID
+    assert all(q.from_uav == GROUND_ID for q in bag_messages(m.bag_dir, "/swarm/sync"))
 
 
 def test_killing_the_ground_changes_nothing_the_drones_do(tmp_path, domain):
@@ -91,3 +93,28 @@ def test_killing_the_ground_changes_nothing_the_drones_do(tmp_path, domain):
     assert len({d["fingerprint"] for d in drones}) == 1
     final = {int(u): tuple(c) for u, c in drones[0]["positions"].items()}
     assert final == {int(u): tuple(t[-1][1:]) for u, t in head["trajectories"].items()}
+
+
+def test_a_restarted_ground_still_records_every_step(tmp_path, domain):
+    """The ground observer killed and started again mid-mission: its new replica hears only
+    the drones' last intents (their writers keep 8), takes a drone's state, and publishes the
+    steps it never applied, rebuilt from that state's paths: the bag holds the whole mission."""
+    sc = scenario_file(tmp_path, side=40, max_steps=300)
+    head = summary(run_mission(load_scenario(sc), GreedyPlanner()))
+    m = RosMission(sc, tmp_path / "run", uav_ids=tuple(range(5)), policy="greedy",
+                   domain=domain, coordination="onboard", sim_params={"step_period_s": 0.0})
+    with m:
+        m.start()
+        m.wait_until(lambda s: s["step"] >= 3, 60, "step 3")
+        m.kill("sim", signal.SIGKILL)
+        killed_at = max(d["step"] for d in _drones(m, wait_s=0.0))
+        m.start_sim()
+        m.wait_done(120)
+        time.sleep(1.0)
+    log = (m.out_dir / "logs" / "sim.log").read_text()
+    ground = json.loads(m.status_path.read_text())
+    assert ground["done"] and ground["observer_resyncs"] >= 1, log[-3000:]
+    assert ground["observer_rebuilt_steps"] >= 1, log[-3000:]
+    ros = summary_from_bag(m.bag_dir, load_scenario(sc), "greedy")
+    assert ros["trajectories"] == head["trajectories"], (killed_at, log[-3000:])
+    assert ros["steps"] == head["steps"]

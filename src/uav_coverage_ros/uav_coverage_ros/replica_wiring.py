@@ -6,7 +6,8 @@ over: it subscribes once, raw), expires the round's phases with a timer, asks a 
 state on ``/swarm/sync`` when the replica is out of agreement or behind the swarm, answers
 such requests, and takes ``/swarm/events`` (failures, joins, returns) with the step they
 apply from. What to decide and publish stays with the node: ``on_round`` (a round opened),
-``on_conflict`` (its UAV must decide again), ``on_closed`` (a round closed: applied or held).
+``on_conflict`` (its UAV must decide again), ``on_closed`` (a round closed: applied or held),
+``on_adopt`` (a peer's state was taken; it gets the replica's world from before).
 All the rules are the core's (``uav_coverage_core.consensus.replica``).
 """
 from __future__ import annotations
@@ -45,10 +46,17 @@ class ReplicaWiring:
     def __init__(self, node, replica: Replica, *, deadline_s: float, first_deadline_s: float,
                  on_round: Callable[[], None], on_closed: Callable[[object], None],
                  on_conflict: Callable[[object], None] = lambda c: None,
-                 ahead_wait_s: Optional[float] = None):
+                 on_adopt: Callable[[object], None] = lambda before: None,
+                 ahead_wait_s: Optional[float] = None, sync_on_lost: bool = False):
         self.node, self.replica = node, replica
         self.deadline_s, self.first_deadline_s = float(deadline_s), float(first_deadline_s)
         self.on_round, self.on_closed, self.on_conflict = on_round, on_closed, on_conflict
+        self.on_adopt = on_adopt
+        # an intent of a later step from a UAV the open round still awaits: its intent of this
+        # round was lost (a reliable writer delivers in order; one that kept fewer samples
+        # than a late-matched reader missed drops the oldest). The observer, which nobody
+        # waits for, asks for the state at once instead of closing the round without it
+        self.sync_on_lost = bool(sync_on_lost)
         self.me = GROUND if replica.own is None else int(replica.own)
         self.sync_pub = node.create_publisher(SwarmSync, SYNC_TOPIC, qos.SYNC,
                                               event_callbacks=NO_PUB_EVENTS)
@@ -126,6 +134,10 @@ class ReplicaWiring:
             if rep.round is not None and not rep.round.complete:
                 self._arm(self._first())
             self._maybe_close()
+        elif (self.sync_on_lost and verdict == "buffered" and rep.syncing is None
+              and rep.round is not None and int(k.uav_id) in rep.round.awaiting):
+            peer = rep.agreed(int(k.step))[1]
+            self._request(int(k.uav_id) if peer is None else peer)
         elif rep.syncing is None and self.started and (
                 time.monotonic() - self.round_t >= self.ahead_wait_s):
             # intents of later steps: only after a while, since intents of different senders
@@ -231,6 +243,7 @@ class ReplicaWiring:
             self.outbox[uid] = (r, now)
             self._send_states()
         elif m.kind == SwarmSync.STATE and int(m.to_uav) == self.me and rep.syncing is not None:
+            before = rep.world
             try:
                 step = rep.adopt(bytes(m.state))
             except ValueError as e:
@@ -242,6 +255,7 @@ class ReplicaWiring:
             ret = rep.return_event()
             if ret is not None:
                 self.send_event(ret)
+            self.on_adopt(before)
             self._begin()
 
     def _send_states(self) -> None:

@@ -7,19 +7,22 @@ replica of its own, fed by the same intents, and publishes from it what the grou
 the markers. It sends failures and joins (``/swarm/fail_uav``, ``/swarm/add_uav``) as
 ``/swarm/events`` naming the step they apply from (four steps ahead of its own). Nothing here is
 waited for: no drone subscribes what it publishes, so killing it changes nothing the drones
-do. Its replica does not count in the drones' agreement; when it is out of step it takes a
-drone's state like any drone."""
+do. Its replica does not count in the drones' agreement; when it is out of step (an intent it
+never got) it takes a drone's state like any drone, and publishes the steps it skipped,
+rebuilt from that state's paths (``consensus.replay``), so its bag still holds every step."""
 from __future__ import annotations
 
 import time
+from collections import deque
 
 from nav_msgs.msg import OccupancyGrid
 from rclpy.node import Node
 from uav_coverage_msgs.msg import AgentStates, Intent, MissionStatus, SwarmSync
 from visualization_msgs.msg import MarkerArray
 
+from uav_coverage_core.consensus.replay import replay
 from uav_coverage_core.consensus.replica import FAIL, JOIN, Replica, SwarmEvent
-from uav_coverage_core.topics import SYNC_TOPIC
+from uav_coverage_core.topics import GROUND_ID, SYNC_TOPIC
 from uav_coverage_ros import qos
 from uav_coverage_ros.events import NO_PUB_EVENTS, NO_SUB_EVENTS
 from uav_coverage_ros.intent_cdr import read_intent
@@ -34,6 +37,8 @@ from .sim_params import PARAMS, load_world
 OBSERVER_DEADLINE_FACTOR = 5   # the observer's round deadline: this many drones' deadlines
 
 EVENT_MARGIN = 4          # [steps] a failure or join applies this many steps after the ground's
+REPLAY_PERIOD_S = 0.01    # [s] rebuilt steps are published one per tick: the state's writer
+                          # keeps one sample, and a burst would reach a slow recorder as one
 
 
 class ObserverNode(Node):
@@ -57,13 +62,18 @@ class ObserverNode(Node):
                                     deadline_s=OBSERVER_DEADLINE_FACTOR * self.p["intent_deadline_s"],
                                     first_deadline_s=self.p["first_round_deadline_s"],
                                     on_round=self._on_round, on_closed=self._on_closed,
+                                    on_adopt=self._on_adopt, sync_on_lost=True,
                                     ahead_wait_s=OBSERVER_AHEAD_WAIT_S)
         self.create_subscription(Intent, INTENT_TOPIC, self._on_intent,
                                  qos.OBSERVER_INTENTS, raw=True,
                                  event_callbacks=NO_SUB_EVENTS)
         self.create_subscription(SwarmSync, SYNC_TOPIC, self._count_sync, qos.SYNC,
                                  event_callbacks=NO_SUB_EVENTS)
-        self.resyncs_seen = 0
+        self.resyncs_seen = 0          # the drones' requests for a peer's state
+        self.own_resyncs = 0           # this observer's
+        self.rebuilt_steps = 0         # steps it skipped in a resync and published rebuilt
+        self.outbox: deque = deque()   # the steps to publish, in order (a replay's, paced)
+        self.create_timer(REPLAY_PERIOD_S, self._drain)
         self.last_t = None
         self.round_ms = 0.0
         self.last_missing: tuple = ()
@@ -113,32 +123,71 @@ class ObserverNode(Node):
 
     def _count_sync(self, m: SwarmSync) -> None:
         if m.kind == SwarmSync.REQUEST:    # each answered on the asker's own state topic
-            self.resyncs_seen += 1
+            if int(m.from_uav) == GROUND_ID:
+                self.own_resyncs += 1
+            else:
+                self.resyncs_seen += 1
 
     # ---------------------------------------------------------------- output
     def _on_round(self) -> None:
-        w = self.replica.world
-        now = time.perf_counter()
+        self._emit(self._bundle(self.replica.world, self.round_ms))
+
+    def _on_adopt(self, before) -> None:
+        """A drone's state was taken: the steps between the observer's own and it, rebuilt
+        from its paths, are published first (nothing when they cannot be rebuilt)."""
+        after = self.replica.world
+        rebuilt = replay(before, after, lambda w: self._bundle(w, 0.0))
+        if rebuilt is None:
+            if after.step > before.step + 1:
+                self.get_logger().warning(
+                    f"steps {before.step + 1}..{after.step - 1} cannot be rebuilt from UAV "
+                    f"state (the observer's own had diverged): the bag holds none of them")
+            return
+        self.rebuilt_steps += len(rebuilt)
+        idle = not self.outbox
+        self.outbox.extend(rebuilt)      # one a tick (``_drain``), the adopted step after them
+        if idle and self.outbox:
+            self._drain()
+
+    def _bundle(self, w, round_ms: float) -> tuple:
+        """Every message of the world's step, built now (the world moves on): a tuple of
+        ``(publisher, message)`` pairs, the status, and whether the mission is done."""
         stamp = self.get_clock().now().to_msg()
         done = w.done
-        self.state_pub.publish(messages.agent_states(
+        out = [(self.state_pub, messages.agent_states(
             w, stamp, deciding=not done, packed=self.p["pack_state"],
-            plan_epoch=self.replica.plan_epoch, compressed=self.p["compress_state"]))
-        s = messages.mission_status(w, stamp, self.last_missing, (), self.round_ms)
+            plan_epoch=self.replica.plan_epoch, compressed=self.p["compress_state"]))]
+        s = messages.mission_status(w, stamp, self.last_missing, (), round_ms)
         s.coordination = "onboard"
         s.state_disagreements = int(self.wiring.last_disagreements)
         s.disagreement_rounds = int(self.wiring.disagreement_rounds)
         s.resyncs = int(self.resyncs_seen)
-        self.status_pub.publish(s)
+        out.append((self.status_pub, s))
         if self.last_obstacles is None or (self.last_obstacles != w.obstacles).any():
-            self.occ_pub.publish(messages.occupancy_grid(w, stamp, self.p["cell_size_m"]))
+            out.append((self.occ_pub, messages.occupancy_grid(w, stamp, self.p["cell_size_m"])))
             self.last_obstacles = w.obstacles.copy()
-        self.cov_pub.publish(messages.coverage_grid(w, stamp, self.p["cell_size_m"]))
+        out.append((self.cov_pub, messages.coverage_grid(w, stamp, self.p["cell_size_m"])))
+        now = time.perf_counter()
         if self.marker_pub is not None and (
                 done or now - self.last_markers_t >= self.p["marker_period_s"]):
-            self.marker_pub.publish(messages.markers(w, stamp, self.p["cell_size_m"]))
+            out.append((self.marker_pub, messages.markers(w, stamp, self.p["cell_size_m"])))
             self.last_markers_t = now
-        self._write_status(s)
+        return tuple(out), s, done
+
+    def _emit(self, bundle: tuple) -> None:
+        """Publish a step's messages now, or after those still waiting (a replay's)."""
+        self.outbox.append(bundle)
+        if len(self.outbox) == 1:
+            self._drain()
+
+    def _drain(self) -> None:
+        """Publish the oldest waiting step; when a replay queued several, one per tick."""
+        if not self.outbox:
+            return
+        pairs, status, done = self.outbox.popleft()
+        for pub, msg in pairs:
+            pub.publish(msg)
+        self._write_status(status)
         if done:
             self._finish()
 
@@ -207,7 +256,9 @@ class ObserverNode(Node):
                           "coordination": "onboard",
                           "state_disagreements": s.state_disagreements,
                           "disagreement_rounds": s.disagreement_rounds,
-                          "resyncs": s.resyncs, "lagging": [], "drifted": []})
+                          "resyncs": s.resyncs, "observer_resyncs": self.own_resyncs,
+                          "observer_rebuilt_steps": self.rebuilt_steps,
+                          "lagging": [], "drifted": []})
 
 
 def choose_node(requests, sim_cls):

@@ -191,14 +191,21 @@ class RosMission(OnboardMission):
         for uid, argv in self.bridges:
             self._start_cmd(f"bridge{uid}", argv)
         n_subs += len(self.bridges) + (1 if self.record else 0)
+        self.sim_waits = (n_subs, n_pubs)
+        self.start_sim()
+        return self
+
+    def start_sim(self) -> NodeProcess:
+        """(Re)start the simulator (onboard: the ground observer) with the run's parameters."""
+        n_subs, n_pubs = self.sim_waits
         sim = {**self.chain_params(), "coordination": self.coordination,
                "scenario": str(self.scenario_path), "intent_deadline_s": float(self.deadline_s),
                "max_retries": int(self.max_retries), "step_period_s": float(self.step_period_s),
                "linger_s": float(self.linger_s), "status_file": str(self.status_path),
                "wait_for_subscribers": n_subs, "wait_for_publishers": n_pubs,
                **self.follow_params(), **self.sim_params}
-        self._start("sim", "uav_coverage_sim", "sim_node", params=sim)
-        return self
+        self.killed.discard("sim")
+        return self._start("sim", "uav_coverage_sim", "sim_node", params=sim)
 
     def _start(self, name: str, pkg: str, exe: str, namespace: str = "",
                params: Optional[dict] = None) -> NodeProcess:
