@@ -49,6 +49,7 @@ class SwarmConfig:
     # waves once more with the coloured decision order (world.order), simple discovery
     order_rows: tuple = ((8, "20±5ms"), (12, "20±5ms"), (8, "20ms+5%loss"))
     only: Optional[list] = None    # [(drones, link, discovery)] to run (None: every one)
+    frames: bool = False           # count uav0's radio frames by topic and kind (--frames)
 
     @classmethod
     def quick(cls) -> "SwarmConfig":
@@ -148,7 +149,8 @@ def fly(n: int, link: Optional[str], chaining: str, discovery: str, out: Path,
                                discovery_server=discovery == "server", say=lambda t: None,
                                dds="defaults" if dds_defaults else "auto",
                                faults=parse_faults(faults, {"ground", *(f"uav{u}"
-                                                                       for u in range(n))}))
+                                                                       for u in range(n))}),
+                               capture=("uav0",) if cfg.frames else ())
     marks: dict = {}
 
     def progress(st: dict) -> None:
@@ -156,6 +158,8 @@ def fly(n: int, link: Optional[str], chaining: str, discovery: str, out: Path,
             marks["first_t"] = time.monotonic()
         if link is not None and "rx0" not in marks and st["step"] >= 1:
             marks["rx0"], marks["step0"] = mission.hosts.rx_bytes(), st["step"]
+            if cfg.frames:
+                marks["f0"] = mission.frames("uav0")
 
     t0 = time.monotonic()
     with mission:
@@ -165,6 +169,9 @@ def fly(n: int, link: Optional[str], chaining: str, discovery: str, out: Path,
         time.sleep(0.5)
         if link is not None and "rx0" in marks:
             marks["rx1"], marks["step1"] = mission.hosts.rx_bytes(), st["step"]
+            if cfg.frames:
+                time.sleep(0.6)        # the counter writes its totals every 0.5 s
+                marks["f1"] = mission.frames("uav0")
         wall = time.monotonic() - t0
     data = summary_from_bag(mission.bag_dir, scenario, "greedy", wall_s=wall)
     row = {"drones": n, "link": "loopback" if link is None else link or "0ms",
@@ -189,6 +196,11 @@ def fly(n: int, link: Optional[str], chaining: str, discovery: str, out: Path,
         row["rx_bytes_per_drone_round"] = float(np.mean(per))
         row["rx_bytes_per_drone_round_max"] = float(np.max(per))
         row["rx_ground_per_round"] = (marks["rx1"]["ground"] - marks["rx0"]["ground"]) / rounds
+        if "f1" in marks:
+            from ..hosts.frame_count import diff
+            per_kind = diff(marks["f1"], marks["f0"])
+            row["uav0_rx_per_round_by_topic"] = {k: round(v / rounds) for k, v in sorted(
+                per_kind.items(), key=lambda kv: -kv[1])}
     return row
 
 

@@ -97,6 +97,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="swarm: only onboard and ground coordination side by side (8 "
                              "drones, coloured order; plain links, the ground killed, a drone "
                              "cut off 10 s): coordination.md, coordination.json")
+    parser.add_argument("--frames", action="store_true",
+                        help="swarm: also count what uav0's radio receives by DDS topic and "
+                             "RTPS submessage kind (hosts.frame_count), per round in the JSON")
     parser.add_argument("--starts", type=_positive, metavar="N",
                         help="paper: random starts per Table III row (default 20, --quick 3)")
     parser.add_argument("--model", metavar="PATH",
@@ -230,10 +233,12 @@ def _swarm(args, out: Path) -> int:
         raise CliError(f"--suite swarm needs network namespaces: {why}")
     if getattr(args, "coordination", False):   # onboard and ground side by side (issue 23)
         from ..bench.swarm_coordination import run_coordination
-        run_coordination(out, SwarmConfig(), say=_say, quick=args.quick)
+        run_coordination(out, SwarmConfig(frames=args.frames), say=_say, quick=args.quick)
         _say(f"report: {out / 'coordination.md'}, {out / 'coordination.json'}")
         return 0
-    run_swarm(out, SwarmConfig.quick() if args.quick else SwarmConfig(), say=_say)
+    cfg = SwarmConfig.quick() if args.quick else SwarmConfig()
+    cfg.frames = args.frames
+    run_swarm(out, cfg, say=_say)
     _say(f"report: {out / 'swarm.md'}, {out / 'swarm.json'}, {out / 'swarm_rounds.png'}")
     return 0
 

@@ -17,6 +17,7 @@ with an error; ``stop`` also takes the namespaces down.
 from __future__ import annotations
 
 import dataclasses
+import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -56,6 +57,8 @@ class NetnsMission(RosMission):
     server: Optional[NodeProcess] = None
     started_t: float = 0.0
     first_state_t: Optional[float] = None   # monotonic [s] when the first status came
+    capture: tuple = ()              # hosts whose radio frames are counted (``frame_count``)
+    captures: dict = field(default_factory=dict)   # host -> NodeProcess of its counter
 
     def host_names(self) -> list[str]:
         return [GROUND] + [f"uav{u}" for u in self.uav_ids]
@@ -86,6 +89,8 @@ class NetnsMission(RosMission):
         self.hosts = Hosts(self.host_names(), self.link, workdir=self.out_dir / "hosts",
                            env=base)
         self.hosts.up()
+        for h in self.capture:         # before any node: their endpoint announcements too
+            self._start_capture(h)
         from .dds import heartbeats, wants_profile, write_profile
         if wants_profile(self.dds, self.link, self.faults):
             self.dds_heartbeats = heartbeats(self.dds, self.link, self.faults)
@@ -100,6 +105,22 @@ class NetnsMission(RosMission):
             self.clear_logs()          # before the server's log is opened, not after
             self._start_server()
         return super().start()
+
+    def frames_path(self, host: str) -> Path:
+        return self.out_dir / "hosts" / f"frames_{host}.json"
+
+    def frames(self, host: str) -> dict:
+        """The latest totals of ``host``'s frame counter (``hosts.frame_count``)."""
+        from .frame_count import read_counts
+        return read_counts(self.frames_path(host))
+
+    def _start_capture(self, host: str) -> None:
+        from .netns import RADIO
+        cmd = [*self.hosts.prefix(host), sys.executable, "-m",
+               "uav_coverage_tools.hosts.frame_count", "--iface", RADIO,
+               "--out", str(self.frames_path(host))]
+        self.captures[host] = NodeProcess(f"frames_{host}", cmd, self.out_dir / "logs"
+                                          / f"frames_{host}.log").start(dict(os.environ))
 
     def _start_server(self) -> None:
         exe = Path(self.env.get("VIRTUAL_ENV", sys.prefix)) / "bin" / "fast-discovery-server"
@@ -178,8 +199,9 @@ class NetnsMission(RosMission):
             super().stop()
         finally:
             try:
-                if self.server is not None:
-                    stop_processes([self.server], grace_s=1.0, term_s=1.0)
+                procs = [p for p in [self.server, *self.captures.values()] if p is not None]
+                if procs:
+                    stop_processes(procs, grace_s=1.0, term_s=1.0)
             finally:
                 if self.hosts is not None:
                     self.hosts.down()
