@@ -10,10 +10,8 @@ import subprocess
 import sys
 import time
 
-import pytest
-
 from uav_coverage_core.bags.reader import read_mission
-from uav_coverage_tools.runner.ros_mission import RosMission, pick_domain
+from uav_coverage_tools.runner.ros_mission import RosMission
 from uav_coverage_tools.runner.ros_summary import summary_from_bag
 from uav_coverage_core.scenario.loader import load_scenario
 
@@ -31,13 +29,6 @@ def scenario_file(folder, side, uavs, max_steps=120):
     path = folder / "scenario.yaml"
     path.write_text("\n".join(lines) + "\n")
     return path
-
-
-@pytest.fixture
-def domain():
-    d = pick_domain({}, ids=TEST_DOMAINS)
-    yield d
-    d.release()
 
 
 def swarm_ctl_all(mission, *commands, timeout_s=20.0):

@@ -15,18 +15,11 @@ import pytest
 
 from test_student_checks import broken_student
 from uav_coverage_tools.runner.ros_mission import (NodeProcess, RosMission, RosMissionError,
-                                                   node_command, pick_domain)
+                                                   node_command)
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "models" / "student.onnx"
 TEST_DOMAINS = range(160, 170)   # lock files keep concurrent runs apart
-
-
-@pytest.fixture
-def domain():
-    d = pick_domain({}, ids=TEST_DOMAINS)
-    yield d
-    d.release()
 
 
 @pytest.fixture

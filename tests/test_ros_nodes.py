@@ -6,19 +6,10 @@ import subprocess
 import sys
 import time
 
-import pytest
-
-from uav_coverage_tools.runner.ros_mission import NodeProcess, RosMission, node_command, pick_domain
+from uav_coverage_tools.runner.ros_mission import NodeProcess, RosMission, node_command
 from uav_coverage_core.workspace import workspace_env
 
 TEST_DOMAINS = range(230, 233)
-
-
-@pytest.fixture
-def domain():
-    d = pick_domain({}, ids=TEST_DOMAINS)
-    yield d
-    d.release()
 
 
 def simulator_alone(sc, tmp_path, domain, record: bool) -> RosMission:

@@ -6,14 +6,12 @@ import json
 import signal
 import time
 
-import pytest
-
 from ros_helpers import bag_messages
 
 from uav_coverage_core.planners.greedy import GreedyPlanner
 from uav_coverage_core.scenario.loader import load_scenario
 from uav_coverage_tools.runner.headless import run_mission, summary
-from uav_coverage_tools.runner.ros_mission import RosMission, pick_domain
+from uav_coverage_tools.runner.ros_mission import RosMission
 from uav_coverage_tools.runner.ros_summary import summary_from_bag
 
 TEST_DOMAINS = range(180, 190)
@@ -27,13 +25,6 @@ def scenario_file(folder, side=24, n=5, order="waves", max_steps=150):
     path = folder / "scenario.yaml"
     path.write_text("\n".join(lines) + "\n")
     return path
-
-
-@pytest.fixture
-def domain():
-    d = pick_domain({}, ids=TEST_DOMAINS)
-    yield d
-    d.release()
 
 
 def _drones(mission, wait_s: float = 15.0):

@@ -19,7 +19,7 @@ from ros_helpers import bag_messages
 
 from uav_coverage_core.bags.reader import read_mission
 from uav_coverage_core.planners.student import default_model_path
-from uav_coverage_tools.runner.ros_mission import RosMission, pick_domain
+from uav_coverage_tools.runner.ros_mission import RosMission
 from uav_coverage_tools.runner.ros_summary import summary_from_bag
 from uav_coverage_core.scenario.loader import load_scenario
 
@@ -35,13 +35,6 @@ def scenario_file(folder, side, uavs, max_steps=150, seed=3):
     path = folder / "scenario.yaml"
     path.write_text("\n".join(lines) + "\n")
     return path
-
-
-@pytest.fixture
-def domain():
-    d = pick_domain({}, ids=TEST_DOMAINS)
-    yield d
-    d.release()
 
 
 def _fly(sc, out, domain, **kw):

@@ -12,6 +12,12 @@ from uav_coverage_core.world.world import World
 from .params import Param, ParamError
 
 COORDINATION = ("ground", "onboard")
+# the simulator's, the observer's and every onboard drone's: one parameter, one meaning
+FIRST_ROUND_DEADLINE = Param(
+    "first_round_deadline_s", FIRST_ROUND_DEADLINE_S, "s", "the mission's first round waits "
+    "this long for an intent instead of the round's deadline (cold first decisions, a first "
+    "state or intent resent on a lossy link); the simulator's later rounds too while no intent "
+    "at all came", *DEADLINE_RANGE_S)
 
 PARAMS = (
     Param("coordination", "ground", "-", "ground: the simulator node runs every round and "
@@ -26,9 +32,7 @@ PARAMS = (
     Param("round_deadline_s", SIM_DEADLINE_S, "s", "onboard: how long a round waits for the "
           "next intent before the UAVs without one stay (the simulator's intent_deadline_s)",
           *DEADLINE_RANGE_S),
-    Param("first_round_deadline_s", FIRST_ROUND_DEADLINE_S, "s", "the mission's first round "
-          "waits this long instead (cold first decisions, a first state lost on a lossy "
-          "link)", *DEADLINE_RANGE_S),
+    FIRST_ROUND_DEADLINE,
     Param("max_retries", 2, "-", "onboard: re-decisions of a UAV whose intent broke a rule, "
           "per round; then it stays", 0, 10),
     Param("chaining", "waves", "-", "onboard: strict or waves (the simulator's chaining)",

@@ -15,10 +15,8 @@ from __future__ import annotations
 import time
 from collections import deque
 
-from nav_msgs.msg import OccupancyGrid
 from rclpy.node import Node
 from uav_coverage_msgs.msg import AgentStates, Intent, MissionStatus, SwarmSync
-from visualization_msgs.msg import MarkerArray
 
 from uav_coverage_core.consensus.replay import replay
 from uav_coverage_core.consensus.replica import FAIL, JOIN, Replica, SwarmEvent
@@ -31,6 +29,7 @@ from uav_coverage_ros.params import declare_all
 from uav_coverage_ros.replica_wiring import OBSERVER_AHEAD_WAIT_S, ReplicaWiring
 
 from . import messages
+from .map_outputs import MapOutputs
 from .flight import write_json
 from .sim_params import PARAMS, load_world
 
@@ -52,10 +51,7 @@ class ObserverNode(Node):
         pub = self._publisher
         self.state_pub = pub(AgentStates, STATE_TOPIC)
         self.status_pub = pub(MissionStatus, STATUS_TOPIC)
-        self.occ_pub = pub(OccupancyGrid, "/occupancy")
-        self.cov_pub = pub(OccupancyGrid, "/coverage")
-        self.marker_pub = (pub(MarkerArray, "/swarm/markers")
-                           if self.p["publish_markers"] else None)
+        self.maps = MapOutputs(pub, self.p)
         # nobody waits for the observer: it waits longer than the drones for a late intent
         # (a loaded ground computer), so it closes a round as they did, not on its own clock
         self.wiring = ReplicaWiring(self, self.replica,
@@ -77,8 +73,6 @@ class ObserverNode(Node):
         self.last_t = None
         self.round_ms = 0.0
         self.last_missing: tuple = ()
-        self.last_obstacles = None
-        self.last_markers_t = float("-inf")
         self.once = None
         self.create_timer(0.05, self._serve_requests)
         self.pending: list = []        # intents heard before the rounds opened
@@ -163,15 +157,7 @@ class ObserverNode(Node):
         s.disagreement_rounds = int(self.wiring.disagreement_rounds)
         s.resyncs = int(self.resyncs_seen)
         out.append((self.status_pub, s))
-        if self.last_obstacles is None or (self.last_obstacles != w.obstacles).any():
-            out.append((self.occ_pub, messages.occupancy_grid(w, stamp, self.p["cell_size_m"])))
-            self.last_obstacles = w.obstacles.copy()
-        out.append((self.cov_pub, messages.coverage_grid(w, stamp, self.p["cell_size_m"])))
-        now = time.perf_counter()
-        if self.marker_pub is not None and (
-                done or now - self.last_markers_t >= self.p["marker_period_s"]):
-            out.append((self.marker_pub, messages.markers(w, stamp, self.p["cell_size_m"])))
-            self.last_markers_t = now
+        out += self.maps.messages(w, stamp, done)
         return tuple(out), s, done
 
     def _emit(self, bundle: tuple) -> None:

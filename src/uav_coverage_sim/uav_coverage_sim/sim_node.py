@@ -44,9 +44,7 @@ from types import SimpleNamespace
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from nav_msgs.msg import OccupancyGrid
 from uav_coverage_msgs.msg import AgentStates, Intent, MissionStatus, Rejection
-from visualization_msgs.msg import MarkerArray
 
 from uav_coverage_core.planners.plan_tracker import disagreements
 from uav_coverage_core.planners.waves import wait_lists
@@ -60,6 +58,7 @@ from uav_coverage_ros.params import declare_all
 from uav_coverage_ros.run import Start, cleanup, ending_quietly_on_shutdown, starting
 
 from . import messages
+from .map_outputs import MapOutputs
 from .arrival import Arrivals, subscribe_flags
 from .attendance import Attendance, without
 from .flight import FlightWiring, write_json
@@ -86,10 +85,7 @@ class SimNode(Node):
         self.state_pub = pub(AgentStates, STATE_TOPIC)
         # latched, depth 1: `ros2 topic echo /swarm/status --once` answers after the mission
         self.status_pub = pub(MissionStatus, STATUS_TOPIC)
-        self.occ_pub = pub(OccupancyGrid, "/occupancy")
-        self.cov_pub = pub(OccupancyGrid, "/coverage")
-        self.marker_pub = (pub(MarkerArray, "/swarm/markers")
-                           if self.p["publish_markers"] else None)
+        self.maps = MapOutputs(pub, self.p)
         self.reject_pubs: dict[int, object] = {}
         self.arrivals = Arrivals()
         self.arrival_subs: dict[int, tuple] = {}
@@ -105,7 +101,6 @@ class SimNode(Node):
                                                    INTENTS, raw=True,
                                                    event_callbacks=NO_SUB_EVENTS)
         self.round: Round | None = None
-        self.last_obstacles = None
         self.last_state_t = None       # perf_counter [s] when the last state went out
         self.round_time_ms = 0.0
         self.prev_missing: set[int] = set()
@@ -120,7 +115,6 @@ class SimNode(Node):
         self.plan_epoch = 0            # the step every onboard plan was last asked to restart at
         self.deadline.cancel()
         self.once = None               # one-shot timer (step period, linger)
-        self.last_markers_t = float("-inf")   # perf_counter [s] of the last marker array
         self.last_status_write_t = float("-inf")
         self.start_wait_t = time.monotonic()
         self.ready_t = None
@@ -201,14 +195,7 @@ class SimNode(Node):
         status = messages.mission_status(w, stamp, self.prev_missing, self.prev_rejected,
                                          self.round_time_ms, self.prev_disagreements)
         self.status_pub.publish(status)
-        if self.last_obstacles is None or (self.last_obstacles != w.obstacles).any():
-            self.occ_pub.publish(messages.occupancy_grid(w, stamp, self.p["cell_size_m"]))
-            self.last_obstacles = w.obstacles.copy()
-        self.cov_pub.publish(messages.coverage_grid(w, stamp, self.p["cell_size_m"]))
-        if self.marker_pub is not None and (
-                done or now - self.last_markers_t >= self.p["marker_period_s"]):
-            self.marker_pub.publish(messages.markers(w, stamp, self.p["cell_size_m"]))
-            self.last_markers_t = now
+        self.maps.publish(w, stamp, done)
         if done or now - self.last_status_write_t >= STATUS_FILE_PERIOD_S:
             self._write_status(status)
             self.last_status_write_t = now
@@ -245,6 +232,18 @@ class SimNode(Node):
         self.first_deadline.cancel()
         r = self.round
         if r is None or r.phase == "closed":
+            return
+        waited = time.perf_counter() - self.last_state_t
+        if (r.phase == "collect" and not r.intents and r.awaiting
+                and waited < self.p["first_round_deadline_s"]):
+            # nobody answered: the state (not the drones) is late, e.g. resent on a lossy
+            # link; a round where every UAV stays moves nobody, so wait on, up to the
+            # first round's deadline
+            self.get_logger().warning(f"step {r.step}: no intent from any UAV within "
+                                      f"{waited:.1f} s; waiting up to "
+                                      f"{self.p['first_round_deadline_s']:g} s",
+                                      throttle_duration_sec=5.0)
+            self.deadline.reset()
             return
         late = r.expire()
         if late:

@@ -8,9 +8,10 @@ from __future__ import annotations
 
 
 from uav_coverage_core.planners.waves import RULES
-from uav_coverage_core.swarm_rules import DEADLINE_RANGE_S, FIRST_ROUND_DEADLINE_S, SIM_DEADLINE_S
+from uav_coverage_core.swarm_rules import DEADLINE_RANGE_S, SIM_DEADLINE_S
 from uav_coverage_core.world.world import World
 from uav_coverage_ros.params import Param, ParamError
+from uav_coverage_ros.world_params import FIRST_ROUND_DEADLINE, scenario_world
 
 PARAMS = (
     Param("scenario", "", "path", "scenario YAML file to fly (required)"),
@@ -67,9 +68,7 @@ PARAMS = (
           "for its state); onboard: every drone applies the rounds itself and this node only "
           "observes (publishes the state, maps and status from its own replica, sends "
           "failures and joins as /swarm/events)", choices=("ground", "onboard")),
-    Param("first_round_deadline_s", FIRST_ROUND_DEADLINE_S, "s", "the mission's first round "
-          "waits this long for an intent instead of intent_deadline_s (cold first decisions, "
-          "a first state resent on a lossy link)", *DEADLINE_RANGE_S),
+    FIRST_ROUND_DEADLINE,
     Param("compress_state", True, "-", "with pack_state: the bit grids and the moves go out "
           "deflated (a third of the bytes on the radio); false: as they are"),
 )
@@ -78,8 +77,6 @@ PARAMS = (
 def load_world(p: dict) -> World:
     """The world of parameter ``scenario`` with the ``seed`` / ``max_steps`` /
     ``decision_order`` / ``min_separation`` overrides (``world_params.scenario_world``)."""
-    from uav_coverage_ros.world_params import scenario_world
-
     if p["follow_vehicles"] and not p["wait_for_arrival"]:
         raise ParamError("parameter 'follow_vehicles' needs wait_for_arrival: true (the world "
                          "follows the vehicles at the close of the rounds that wait for them)")

@@ -10,7 +10,7 @@ the ``id`` order), a flight of a deterministic planner is the mission it would f
 from __future__ import annotations
 
 import math
-from typing import Optional
+from typing import Callable, Iterator, Optional
 
 import numpy as np
 
@@ -30,6 +30,23 @@ def scenario_threshold(tau: float) -> float:
     return float(tau)
 
 
+def cells_needed(snap: Snapshot) -> int:
+    """The fewest covered free cells with C >= tau, as the world tests it (count / free)."""
+    n_free = int(np.count_nonzero(~snap.obstacles))
+    tau = scenario_threshold(snap.threshold)
+    need = math.ceil(tau * n_free)
+    while need > 0 and (need - 1) / max(n_free, 1) >= tau:
+        need -= 1
+    while need < n_free and need / max(n_free, 1) < tau:
+        need += 1
+    return need
+
+
+def shortfall(snap: Snapshot) -> int:
+    """Covered free cells still missing for tau in ``snap`` (0: reached)."""
+    return max(0, cells_needed(snap) - int(np.count_nonzero(snap.covered & ~snap.obstacles)))
+
+
 class RolloutWorld:
     """The team flown ahead from ``snap`` (the model of the module docstring): cells, the
     covered map and the step; ``apply`` moves every UAV at once and marks the footprints."""
@@ -41,15 +58,7 @@ class RolloutWorld:
         self.covered = snap.covered.copy()
         self.cells = {a.id: a.cell for a in snap.agents}
         self.radii = {a.id: a.radius for a in snap.agents}
-        n_free = int(np.count_nonzero(self.free))
-        tau = scenario_threshold(snap.threshold)
-        # the fewest covered free cells with C >= tau, as the world tests it (count / free)
-        need = math.ceil(tau * n_free)
-        while need > 0 and (need - 1) / max(n_free, 1) >= tau:
-            need -= 1
-        while need < n_free and need / max(n_free, 1) < tau:
-            need += 1
-        self.need = need
+        self.need = cells_needed(snap)
         self.count = int(np.count_nonzero(self.covered & self.free))
 
     @property
@@ -85,24 +94,33 @@ def _decide(planner, snap: Snapshot, uav_id: int, claims: dict[int, Cell]) -> Ce
     return decide_one(planner, snap, uav_id, claims).cell
 
 
-def fly(snap: Snapshot, planner, step_limit: int,
-        claims: Optional[dict[int, Cell]] = None) -> tuple[int, int]:
-    """Fly the team from ``snap`` with every UAV deciding as ``planner`` (changed: give it a
-    fresh one or a fork), the UAVs of ``claims`` on their claims this step, until tau or step
-    ``step_limit``. ``(steps flown, covered cells still missing for tau)``: 0 missing when tau
-    was reached."""
+def flight(snap: Snapshot, planner, claims: Optional[dict[int, Cell]] = None,
+           after_first: Optional[Callable[[], None]] = None) -> Iterator[RolloutWorld]:
+    """The team flown from ``snap`` with every UAV deciding as ``planner`` (changed: give it a
+    fresh one or a fork), the UAVs of ``claims`` on their claims this step: the world after
+    each step, without end (the caller stops; the next step is decided only when asked for).
+    ``after_first``: called once this step's moves are decided (the rollout's replan)."""
     world = RolloutWorld(snap)
     moves = dict(claims or {})
     for j in snap.order:
         if j not in moves:
             moves[j] = _decide(planner, snap, j, moves)
-    steps = 0
+    if after_first is not None:
+        after_first()
     while True:
         world.apply(moves)
-        steps += 1
-        if world.shortfall == 0 or world.step >= step_limit:
-            return steps, world.shortfall
+        yield world
         nxt = world.snapshot()
         moves = {}
         for i in nxt.order:
             moves[i] = _decide(planner, nxt, i, moves)
+
+
+def fly(snap: Snapshot, planner, step_limit: int,
+        claims: Optional[dict[int, Cell]] = None) -> tuple[int, int]:
+    """``flight`` until tau or step ``step_limit``: ``(steps flown, covered cells still
+    missing for tau)``; 0 missing when tau was reached."""
+    for steps, world in enumerate(flight(snap, planner, claims), 1):
+        if world.shortfall == 0 or world.step >= step_limit:
+            return steps, world.shortfall
+    raise AssertionError("unreachable: a flight has no end")

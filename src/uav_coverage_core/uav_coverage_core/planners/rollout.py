@@ -48,7 +48,7 @@ from ..world.grid import Cell
 from ..world.snapshot import Snapshot
 from .base import ActionValues, Planner, blocked_cells
 from .expert import ExpertPlanner
-from .fly_ahead import RolloutWorld, scenario_threshold  # noqa: F401 (re-exported)
+from .fly_ahead import RolloutWorld, flight, scenario_threshold, shortfall  # noqa: F401
 
 DEFAULT_K = 8            # candidates rolled out per decision
 DEFAULT_HORIZON = 60     # [steps] a rollout flies at most (Table III missions: all of it)
@@ -136,33 +136,20 @@ class RolloutPlanner(Planner):
         reached)``: ``steps`` [steps] flown, ``cost`` those plus the cost-to-go when cut at the
         horizon, plus ``TIE_WEIGHT`` times the mean shortfall share over the flight.
         ``replan``: the expert makes a new plan at the next step."""
-        world = RolloutWorld(snap)
-        claims = dict(claimed)
-        for j in snap.order:                    # the rest of this step, in the chain
-            if j not in claims:
-                claims[j] = expert.decide(snap, j, claims)
-        if replan:
-            expert.reset()
-        need0 = max(world.shortfall, 1)
+        need0 = max(shortfall(snap), 1)
         horizon = self.horizon
         if self.budget is not None:     # at most ``budget`` UAV decisions a rollout
             horizon = max(1, min(horizon or self.budget, self.budget // max(len(snap.order), 1)))
         area = 0.0
-        steps = 0
-        moves = claims
         self.rollouts += 1
-        while True:
-            world.apply(moves)
-            steps += 1
+        # the rest of this step in the chain, then every UAV as the expert (base.decide_team)
+        for steps, world in enumerate(flight(snap, expert, claimed,
+                                             after_first=expert.reset if replan else None), 1):
             area += world.shortfall / need0
             if world.shortfall == 0 or world.step >= self.step_limit:
                 break
             if horizon is not None and steps >= horizon:
                 break
-            nxt = world.snapshot()
-            moves = {}
-            for i in nxt.order:              # the chain (base.decide_team), cells only
-                moves[i] = expert.decide(nxt, i, moves)
         self.rollout_steps += steps
         reached = world.shortfall == 0
         cost = float(steps)

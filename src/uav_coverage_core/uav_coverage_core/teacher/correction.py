@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any, Mapping, Optional
 
 from ..planners.base import ActionValues, Planner, blocked_cells, choose
 from ..world.grid import Cell
+from ..world.lockstep import Round
 from ..world.reasons import reason_kind
 from ..world.snapshot import Snapshot
 
@@ -52,20 +53,23 @@ def correction_text(conflict: Any, claimed: Mapping[int, Cell] = {}) -> str:
 
 
 def correction_resolver(planner: "LLMPlanner"):
-    """A ``World.apply`` resolver: each UAV in a collision (the later one in the order) is
-    asked again with ``rescore_with_correction`` and picks its best cell that no other UAV
-    is taking. Other violations are left to the world (the UAV stays)."""
+    """A ``World.apply`` resolver: the UAVs the simulator's round would send back
+    (``world.lockstep.Round.find_conflicts``: of two movers into one cell the later in the
+    order, a mover into a staying UAV's cell, any move that breaks another rule) are asked
+    again with ``rescore_with_correction`` and each picks its best cell that no other UAV is
+    taking, so a headless mission re-decides exactly as one over ROS."""
 
     def resolve(world, violations, moves):
         snap = world.snapshot()
+        round_ = Round(world, max_retries=1)
+        for uid, cell in moves.items():
+            round_.offer(uid, world.step, cell, 0)
         out: dict[int, Cell] = {}
-        for v in violations:
-            if v.kind != "collision" or v.uav_id not in snap.by_id:
-                continue
-            claimed = {i: c for i, c in {**moves, **out}.items() if i != v.uav_id}
-            values = planner.rescore_with_correction(snap, v.uav_id, claimed, v)
-            blocked = blocked_cells(snap, v.uav_id, claimed) | {tuple(v.target)}
-            out[v.uav_id] = choose(values, blocked, snap.agent(v.uav_id).cell)
+        for c in round_.find_conflicts(world):
+            claimed = {i: cell for i, cell in {**moves, **out}.items() if i != c.uav_id}
+            values = planner.rescore_with_correction(snap, c.uav_id, claimed, c)
+            blocked = blocked_cells(snap, c.uav_id, claimed) | set(c.blocked)
+            out[c.uav_id] = choose(values, blocked, snap.agent(c.uav_id).cell)
         return out
 
     return resolve

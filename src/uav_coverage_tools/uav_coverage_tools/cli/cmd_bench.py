@@ -8,7 +8,8 @@ import sys
 from pathlib import Path
 
 from ..bench.leave_out import DEFAULT_EPOCHS
-from .cmd_run import _out_dir, _positive
+from .arg_types import _positive
+from .arg_types import out_dir as _out_dir
 from .errors import CliError
 
 HELP = ("run a benchmark suite: latency, perf, the paper's experiments, the generalisation "

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from .cmd_run import _non_negative, _positive
+from .arg_types import _non_negative, _positive
 from .errors import CliError
 
 HELP = "record teacher episodes headless into mission bags (training data)"

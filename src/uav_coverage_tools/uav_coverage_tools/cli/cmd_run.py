@@ -11,7 +11,9 @@ from uav_coverage_core.world.order import ORDER_CHOICES
 from ..runner.mission import (ARRIVAL_TIMEOUT_S, MissionInputError,  # noqa: F401 (re-exported)
                               load_mission_scenario, report_line, teacher_line)
 from .hosts_args import HOSTS_HELP, add_host_arguments, check_host_arguments
-from uav_coverage_core.swarm_rules import DEADLINE_RANGE_S, mission_uav_ids
+from uav_coverage_core.swarm_rules import mission_uav_ids
+from .arg_types import _deadline, _non_negative, _positive, _seconds, _step_period
+from .arg_types import out_dir as _out_dir
 from .errors import CliError
 
 HELP = "fly one mission and write summary.json, coverage.png and paths.png"
@@ -66,41 +68,6 @@ DESCRIPTION += "\n" + HOSTS_HELP
 
 LLM_POLICY = "llm"
 MAVLINK_LINGER_S = 10
-
-
-def _at_least(minimum: int):
-    """An argparse ``type``: a whole number >= ``minimum``, else a message saying so."""
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
-        return value
-    return parse
-
-
-_non_negative = _at_least(0)   # shared with cmd_collect and cmd_bench
-_positive = _at_least(1)
-
-
-def _seconds_in(lo: float, hi: float):
-    """An argparse ``type``: seconds in [lo, hi], else a message saying so."""
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
-        if not lo <= value <= hi:
-            raise argparse.ArgumentTypeError(f"must be {lo:g}..{hi:g} seconds, got {value:g}")
-        return value
-    return parse
-
-
-_seconds = _seconds_in(0.0, 3600.0)
-_deadline = _seconds_in(*DEADLINE_RANGE_S)      # sim_node's intent_deadline_s range
-_step_period = _seconds_in(0.0, 60.0)    # sim_node's step_period_s range
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -202,20 +169,6 @@ def load(args: argparse.Namespace):
                                      getattr(args, "decision_order", None))
     except MissionInputError as e:
         raise CliError(str(e)) from None
-
-
-def _out_dir(text: str) -> Path:  # shared with cmd_bench
-    from . import run_checks
-    run_checks.check_out_text(text)
-    out = Path(text)
-    if out.exists() and not out.is_dir():
-        raise CliError(f"--out {out} is a file; give a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise CliError(f"cannot create the output folder {out}: {e.strerror or e}") from None
-    run_checks.check_writable(out)
-    return out
 
 
 def make_llm_teacher(args: argparse.Namespace):

@@ -34,7 +34,8 @@ def fly_ros(args: argparse.Namespace, scenario) -> int:
     """Check what only a ROS run needs (policy, domain, limits, the teacher's options), then
     fly the mission (across network namespaces with --hosts netns); the exit status."""
     from . import run_checks
-    from .cmd_run import LLM_POLICY, _out_dir, make_llm_teacher
+    from .arg_types import out_dir as _out_dir
+    from .cmd_run import LLM_POLICY, make_llm_teacher
     from .hosts_args import hosts_mission
 
     if getattr(args, "coordination", None) == "onboard" and args.policy == LLM_POLICY:
