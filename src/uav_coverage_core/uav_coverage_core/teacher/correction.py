@@ -67,7 +67,8 @@ def correction_resolver(planner: "LLMPlanner"):
         out: dict[int, Cell] = {}
         for c in round_.find_conflicts(world):
             claimed = {i: cell for i, cell in {**moves, **out}.items() if i != c.uav_id}
-            values = planner.rescore_with_correction(snap, c.uav_id, claimed, c)
+            conflict = {"kind": c.kind, "target": c.cell, "other": c.other}
+            values = planner.rescore_with_correction(snap, c.uav_id, claimed, conflict)
             blocked = blocked_cells(snap, c.uav_id, claimed) | set(c.blocked)
             out[c.uav_id] = choose(values, blocked, snap.agent(c.uav_id).cell)
         return out
