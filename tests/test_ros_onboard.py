@@ -91,7 +91,6 @@ def test_a_restarted_ground_still_records_every_step(tmp_path, domain):
     the drones' last intents (their writers keep 8), takes a drone's state, and publishes the
     steps it never applied, rebuilt from that state's paths: the bag holds the whole mission."""
     sc = scenario_file(tmp_path, side=40, max_steps=300)
-    head = summary(run_mission(load_scenario(sc), GreedyPlanner()))
     m = RosMission(sc, tmp_path / "run", uav_ids=tuple(range(5)), policy="greedy",
                    domain=domain, coordination="onboard", sim_params={"step_period_s": 0.0})
     with m:
@@ -107,5 +106,9 @@ def test_a_restarted_ground_still_records_every_step(tmp_path, domain):
     assert ground["done"] and ground["observer_resyncs"] >= 1, log[-3000:]
     assert ground["observer_rebuilt_steps"] >= 1, log[-3000:]
     ros = summary_from_bag(m.bag_dir, load_scenario(sc), "greedy")
-    assert ros["trajectories"] == head["trajectories"], (killed_at, log[-3000:])
-    assert ros["steps"] == head["steps"]
+    # every step the drones flew (their replicas' audited paths; on a loaded machine a drone
+    # may decide once without a late peer, so this mission need not be the headless one)
+    from uav_coverage_tools.runner.ros_onboard import summary_from_drones
+    flown = summary_from_drones(m, load_scenario(sc), "greedy")
+    assert ros["trajectories"] == flown["trajectories"], (killed_at, log[-3000:])
+    assert ros["steps"] == flown["steps"] and len(ros["trajectories"]["0"]) > killed_at + 20

@@ -38,20 +38,16 @@ RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 RECORD = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-# onboard coordination: the drones' intents are kept for late joiners (a drone whose node
-# starts or restarts hears the rounds it missed and knows the swarm is ahead); a volatile
-# reader (the simulator's, the recorder's) still matches this writer
-INTENTS_KEPT = QoSProfile(depth=8, reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# ... and their readers: one history for every writer of the topic (no keys), so a depth of 8
-# held one round of 8 drones and a reader a round late lost intents
-INTENTS_KEPT_READER = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # the ground observer's reader: nobody waits for it, so on a loaded ground computer it may
 # fall many rounds behind the drones; its history (memory on the ground, nothing on the radio)
-# holds 10,000 intents, so it still applies every round and its bag misses no step
-OBSERVER_INTENTS = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE,
-                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# holds 10,000 intents, so it still applies every round and its bag misses no step. Volatile,
+# as the drones' writers are: a transient-local writer of depth 8 keeps its history full, and
+# Fast DDS then piggybacks a HEARTBEAT on every sample, which every reader answers with an
+# ACKNACK: 2.3 KB a drone and round more than volatile writers under onboard coordination
+# (``bench --suite swarm --coordination --frames``: intents' ACKNACKs 1,332 B and HEARTBEATs
+# 951 B a round at uav0, 238 B and 168 B under ground). A node that starts late hears the
+# next round's intents and takes a peer's state (``consensus.replica``).
+OBSERVER_INTENTS = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
 # one drone's intent writer: an intent a round (and its retries), so a few rounds of history;
 # depth 100 made a healed drone's peers resend up to 100 old intents each over the radio
 # (every drone's radio busy for rounds: the healed-partition stall). Readers keep INTENTS.

@@ -25,6 +25,7 @@ from uav_coverage_core.topics import EVENTS_TOPIC, SYNC_TOPIC, sync_state_topic
 from . import qos
 from .events import NO_PUB_EVENTS, NO_SUB_EVENTS
 
+SYNC_RETRY_MAX_S = 5.0       # [s] an unanswered request is sent again after 4 deadlines, at most
 STATE_MATCH_S = 3.0          # [s] an answer waits this long for its writer to be matched
 AHEAD_WAIT_S = 0.25          # [s] a round open this long may conclude that the swarm is ahead
 OBSERVER_AHEAD_WAIT_S = 4.0  # [s] the observer's: longer than Fast DDS's 3 s repair of a lost
@@ -57,6 +58,7 @@ class ReplicaWiring:
         # than a late-matched reader missed drops the oldest). The observer, which nobody
         # waits for, asks for the state at once instead of closing the round without it
         self.sync_on_lost = bool(sync_on_lost)
+        self.probe_step: Optional[int] = None   # the step whose round asked for a state
         self.me = GROUND if replica.own is None else int(replica.own)
         self.sync_pub = node.create_publisher(SwarmSync, SYNC_TOPIC, qos.SYNC,
                                               event_callbacks=NO_PUB_EVENTS)
@@ -79,11 +81,16 @@ class ReplicaWiring:
         self.timer.cancel()
         self.first_timer = node.create_timer(self.first_deadline_s, self._on_deadline)
         self.first_timer.cancel()
+        # the observer's first round (its longer deadline) probes after a plain one
+        self.probe_timer = node.create_timer(self.deadline_s, self._on_probe_timer)
+        self.probe_timer.cancel()
         self.later = None              # one-shot: a held round starts again, a sync is retried
         self.started = False
         self.final_told = False
         self.accepted = 0              # intents accepted in the open phase
-        self.answered: dict[int, float] = {}   # requester -> monotonic [s] of the last answer
+        # requester -> (monotonic [s], its step) of the last answer: a repeat of the same
+        # request within 0.2 s is not answered twice; a request from a later step is
+        self.answered: dict[int, tuple] = {}
         self.last_disagreements = 0
         self.disagreement_rounds = 0
         self.sync_t = 0.0
@@ -110,8 +117,14 @@ class ReplicaWiring:
         self.round_t = time.monotonic()
         self.accepted = len(rep.round.intents)
         self._arm(self._first())
+        if self.sync_on_lost and self._first():
+            self.probe_timer.reset()
         self.on_round()
         self._maybe_close()
+
+    def _on_probe_timer(self) -> None:
+        self.probe_timer.cancel()
+        self.probe()
 
     def _first(self) -> bool:
         """The open round is the mission's first (its every phase waits the longer deadline)."""
@@ -155,10 +168,40 @@ class ReplicaWiring:
     def _on_deadline(self) -> None:
         self.timer.cancel()
         self.first_timer.cancel()
-        if self.replica.round is None:
+        rep = self.replica
+        if rep.round is None:
             return
-        self.replica.expire()
+        if self.sync_on_lost:
+            # the observer waits 5 drones' deadlines: the drones have closed this round by
+            # now, with the missing intents or without them. Ask one for its state and wait
+            # once more (the round stays open); a later state is taken (``_on_sync``). A
+            # round it heard nothing of is never closed on its own clock: it asks again
+            if self.probe(again=not rep.round.intents):
+                self._arm(self._first())
+                return
+        rep.expire()
         self._close()
+
+    def probe(self, again: bool = False) -> bool:
+        """Ask a drone for its state, the open round staying open (the observer's): the
+        holder of the latest fingerprint heard, else the lowest flying UAV (an observer
+        started after the drones fell silent). False: nobody to ask, or asked this round
+        already (``again``: ask anyway)."""
+        rep = self.replica
+        if rep.round is None or not rep.round.awaiting or rep.syncing is not None \
+                or (self.probe_step == rep.world.step and not again):
+            return False
+        peer = rep.agreed(max(rep.heard))[1] if rep.heard else None
+        if peer is None:
+            peer = min(rep.world.alive_ids(), default=None)
+        if peer is None:
+            return False
+        self.probe_step = rep.world.step
+        self._ask(peer)
+        self.node.get_logger().info(f"step {rep.world.step}: still awaiting "
+                                    f"{sorted(rep.round.awaiting)}; asking UAV {peer} for its "
+                                    "state (taken if later than mine)")
+        return True
 
     def _close(self) -> None:
         rep = self.replica
@@ -202,15 +245,19 @@ class ReplicaWiring:
         rep.round = None
         self.timer.cancel()
         self.first_timer.cancel()
+        self._ask(peer)
+        self.node.get_logger().info(f"step {rep.world.step}: my state differs from the swarm's "
+                                    f"or is behind it; asking UAV {peer} for its state"
+                                    + (f" (still awaiting {waiting})" if waiting else ""))
+        self._once(max(min(4 * self.deadline_s, SYNC_RETRY_MAX_S), 1.0), self._retry_sync)
+
+    def _ask(self, peer: int) -> None:
+        rep = self.replica
         m = SwarmSync()
         m.kind, m.from_uav, m.to_uav = SwarmSync.REQUEST, self.me, int(peer)
         m.step, m.fingerprint = int(rep.world.step), int(rep.fp)
         self.sync_pub.publish(m)
         self.sync_t = time.monotonic()
-        self.node.get_logger().info(f"step {rep.world.step}: my state differs from the swarm's "
-                                    f"or is behind it; asking UAV {peer} for its state"
-                                    + (f" (still awaiting {waiting})" if waiting else ""))
-        self._once(max(4 * self.deadline_s, 1.0), self._retry_sync)
 
     def _retry_sync(self) -> None:
         rep = self.replica
@@ -229,9 +276,10 @@ class ReplicaWiring:
         rep = self.replica
         if m.kind == SwarmSync.REQUEST and int(m.to_uav) == self.me:
             now = time.monotonic()
-            if now - self.answered.get(int(m.from_uav), -1e9) < 0.2:
+            t, step = self.answered.get(int(m.from_uav), (-1e9, -1))
+            if now - t < 0.2 and int(m.step) == step:
                 return
-            self.answered[int(m.from_uav)] = now
+            self.answered[int(m.from_uav)] = (now, int(m.step))
             r = SwarmSync()
             r.kind, r.from_uav, r.to_uav = SwarmSync.STATE, self.me, int(m.from_uav)
             r.step, r.fingerprint = int(rep.world.step), int(rep.fp or rep.fingerprint())
@@ -242,7 +290,9 @@ class ReplicaWiring:
                     SwarmSync, sync_state_topic(uid), qos.SYNC, event_callbacks=NO_PUB_EVENTS)
             self.outbox[uid] = (r, now)
             self._send_states()
-        elif m.kind == SwarmSync.STATE and int(m.to_uav) == self.me and rep.syncing is not None:
+        elif m.kind == SwarmSync.STATE and int(m.to_uav) == self.me and (
+                rep.syncing is not None
+                or (self.probe_step == rep.world.step and int(m.step) > rep.world.step)):
             before = rep.world
             try:
                 step = rep.adopt(bytes(m.state))

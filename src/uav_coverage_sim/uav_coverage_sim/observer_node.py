@@ -33,6 +33,8 @@ from .map_outputs import MapOutputs
 from .flight import write_json
 from .sim_params import PARAMS, load_world
 
+SILENT_START_S = 3.0      # [s] with no intent heard this long, the rounds open anyway (a
+                          # ground started after the drones fell silent asks for their state)
 OBSERVER_DEADLINE_FACTOR = 5   # the observer's round deadline: this many drones' deadlines
 
 EVENT_MARGIN = 4          # [steps] a failure or join applies this many steps after the ground's
@@ -104,13 +106,18 @@ class ObserverNode(Node):
         ``wait_for_subscribers`` subscriptions (the recorder, the bridges: with announcements
         every 8 s, a recorder not found at the start would miss the whole mission), or after
         ``start_timeout_s``. Nothing waits for this: the drones fly meanwhile."""
-        if self.wiring.started or not self.pending:
+        if self.wiring.started:
             return
         need = self.p["wait_for_subscribers"]
-        late = time.monotonic() - self.start_t >= self.p["start_timeout_s"]
+        waited = time.monotonic() - self.start_t
+        late = waited >= self.p["start_timeout_s"]
         if self.state_pub.get_subscription_count() < need and not late:
             return
+        if not self.pending and waited < SILENT_START_S:
+            return      # no intent yet: the drones may still be starting, or done already
         self.wiring.start()
+        if not self.pending:
+            self.wiring.probe()     # silent drones: done already, or still starting
         for k in self.pending:
             self.wiring.offer(k)
         self.pending = []

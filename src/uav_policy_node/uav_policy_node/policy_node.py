@@ -102,7 +102,6 @@ class PolicyNode(Node):
             from .onboard import Onboard
 
             self.onboard = Onboard(self)
-            intent_qos, sub_qos = qos.INTENTS_KEPT, qos.INTENTS_KEPT_READER
         self.intent_pub = self.create_publisher(Intent, INTENT_TOPIC, intent_qos,
                                                 event_callbacks=NO_PUB_EVENTS)
         self.values_pub = (self.create_publisher(Intent, INTENT_VALUES_TOPIC, INTENT_QOS,

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Optional
 
 ONBOARD_GROUND_GRACE_S = 10.0   # [s] onboard: how long the drones' end waits for the ground's
+ONBOARD_DRONES_GRACE_S = 5.0    # [s] ... and the first drone done for the others to be
 
 
 class OnboardMission:
@@ -34,10 +35,24 @@ class OnboardMission:
         recorded the end too (or is gone, or still lags ``ONBOARD_GROUND_GRACE_S`` later)."""
         if not drones.get("done"):
             return False
+        t = self.warned_t.setdefault("drones_done", time.monotonic())
+        if not self._every_drone_done() and time.monotonic() - t < ONBOARD_DRONES_GRACE_S:
+            return False        # the others close the last round a moment later
         if ground is None or ground.get("done") or "sim" in self.killed:
             return True
-        t = self.warned_t.setdefault("drones_done", time.monotonic())
         return time.monotonic() - t > ONBOARD_GROUND_GRACE_S
+
+    def _every_drone_done(self) -> bool:
+        """Every drone whose node was not killed has written its final status."""
+        for uid in self.uav_ids:
+            if f"uav{uid}" in self.killed:
+                continue
+            try:
+                if not json.loads(self.drone_status_path(uid).read_text()).get("done"):
+                    return False
+            except (OSError, ValueError):
+                return False
+        return True
 
     def drones_status(self) -> Optional[dict]:
         """Onboard coordination: the most advanced drone's replica status (None: none yet),
