@@ -36,13 +36,9 @@ The state goes out packed (``pack_state``: bit grids, paths as moves), deflated
 from __future__ import annotations
 
 import dataclasses
-import sys
-import threading
 import time
 from types import SimpleNamespace
 
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from uav_coverage_msgs.msg import AgentStates, Intent, MissionStatus, Rejection
 
@@ -55,7 +51,6 @@ from uav_coverage_ros.intent_cdr import read_intent
 from uav_coverage_ros.names import (INTENT_TOPIC, STATE_TOPIC, STATUS_TOPIC, rejection_topic,
                                     uav_namespace)
 from uav_coverage_ros.params import declare_all
-from uav_coverage_ros.run import Start, cleanup, ending_quietly_on_shutdown, starting
 
 from . import messages
 from .map_outputs import MapOutputs
@@ -64,8 +59,7 @@ from .attendance import Attendance, without
 from .flight import FlightWiring, write_json
 from uav_coverage_core.world.lockstep import Round, apply_fail, apply_join, stale_conflict
 from .sim_params import PARAMS, load_world
-from .sim_services import RequestQueue, SimServices
-from .observer_node import choose_node
+from .sim_services import RequestQueue
 
 # QoS (uav_coverage_ros.qos): maps and the state latched (REP-2003) so a late joiner gets them.
 # The mission topics' publishers take their profiles from qos.MISSION_TOPICS (_publisher).
@@ -387,44 +381,11 @@ class SimNode(Node):
         write_json(path, data)
 
 
-def _spin_quietly(executor) -> None:
-    """The services thread: spin until the executor or the context shuts down."""
-    with ending_quietly_on_shutdown():
-        executor.spin()
-
-
 def main(args=None):
-    requests = RequestQueue()
-    node = services = None
-    executor = svc_executor = svc_thread = None
-    start = Start()
-    try:
-        with ending_quietly_on_shutdown():
-            # rcl and DDS calls with the stop signals deferred (uav_coverage_ros.run.starting);
-            # the services thread inherits the blocked mask: signals go to this thread only
-            with starting("sim_node") as start:
-                rclpy.init(args=args)
-                executor = SingleThreadedExecutor()
-                svc_executor = SingleThreadedExecutor()
-                node = choose_node(requests, SimNode)
-                services = SimServices(requests,
-                                       wait_s=max(30.0, 3 * node.p["intent_deadline_s"]))
-                svc_executor.add_node(services)
-                svc_thread = threading.Thread(target=_spin_quietly, args=(svc_executor,),
-                                              name="sim_services", daemon=True)
-                svc_thread.start()
-                executor.add_node(node)
-            while not start.code and rclpy.ok() and not node.finished:
-                executor.spin_once(timeout_sec=0.5)
-    finally:
-        # a second SIGINT (launch sends one) must not break the cleanup: run.cleanup holds it
-        cleanup(lambda: requests.close("the simulator is shutting down"),
-                lambda: svc_executor is not None and svc_executor.shutdown(timeout_sec=1.0),
-                lambda: svc_thread is not None and svc_thread.join(timeout=2.0),
-                *[n.destroy_node for n in (services, node) if n is not None],
-                rclpy.try_shutdown)
-    if start.code:
-        sys.exit(start.code)
+    """``ros2 run uav_coverage_sim sim_node``: the simulator, or under onboard coordination
+    the ground observer, with the fail/add services on a thread of their own (``sim_main``)."""
+    from .sim_main import run
+    run(SimNode, args)
 
 
 if __name__ == "__main__":
