@@ -12,8 +12,8 @@ WRITER = b"\x00\x00\x12\x03"         # a user writer (no key)
 SEDP_W = b"\x00\x00\x03\xc2"
 
 
-def _sub(sid: int, body: bytes) -> bytes:
-    return struct.pack("<BBH", sid, 0x01, len(body)) + body       # E flag: little endian
+def _sub(sid: int, body: bytes, flags: int = 0x01) -> bytes:
+    return struct.pack("<BBH", sid, flags, len(body)) + body       # E flag: little endian
 
 
 def _frame(prefix: bytes, *subs: bytes) -> bytes:
@@ -67,3 +67,15 @@ def test_an_unnamed_writer_and_foreign_frames_still_count():
     by = c.report()["by"]
     assert "user:00004402|data" in by and "other|non-udp" in by
     assert list(diff(c.report(), before)) == ["SPDP|data"]
+
+
+def test_an_announcement_after_inline_qos_still_names_its_topic():
+    name = b"rt/swarm/sync\x00"
+    plist = (b"\x00\x03\x00\x00" + _param(0x0005, struct.pack("<I", len(name)) + name)
+             + _param(0x005A, PEER + WRITER) + struct.pack("<HH", 1, 0))
+    inline = _param(0x0070, bytes(16)) + struct.pack("<HH", 1, 0)     # a key hash, sentinel
+    body = struct.pack("<HH", 0, 16) + bytes(4) + SEDP_W + bytes(8) + inline + plist
+    c = Counter()
+    c.frame(_frame(PEER, _sub(0x15, body, flags=0x03)), incoming=True)   # E and Q flags
+    c.frame(_frame(PEER, _data(WRITER, bytes(4))), incoming=True)
+    assert "rt/swarm/sync|data" in c.report()["by"]

@@ -39,24 +39,30 @@ BUILTIN = {b"\x00\x01\x00\xc2": "SPDP", b"\x00\x01\x00\xc7": "SPDP",
 PID_TOPIC_NAME, PID_ENDPOINT_GUID, PID_SENTINEL = 0x0005, 0x005A, 0x0001
 
 
+def _params(buf: bytes, i: int, little: bool):
+    """``(pid, value, offset after it)`` of each parameter of the list at ``buf[i:]``, the
+    sentinel last."""
+    fmt = "<HH" if little else ">HH"
+    while i + 4 <= len(buf):
+        pid, n = struct.unpack_from(fmt, buf, i)
+        i += 4 + n
+        yield pid, buf[i - n:i], i
+        if pid == PID_SENTINEL:
+            return
+
+
 def _sedp_topic(payload: bytes):
     """``(endpoint GUID, topic name)`` of an SEDP announcement's parameter list, or None."""
     if len(payload) < 4:
         return None
     little = payload[1] in (0x01, 0x03)     # CDR_LE / PL_CDR_LE
-    fmt = "<HH" if little else ">HH"
-    i, guid, topic = 4, None, None
-    while i + 4 <= len(payload):
-        pid, n = struct.unpack_from(fmt, payload, i)
-        value = payload[i + 4:i + 4 + n]
-        if pid == PID_SENTINEL:
-            break
+    guid, topic = None, None
+    for pid, value, _ in _params(payload, 4, little):
         if pid == PID_TOPIC_NAME and len(value) >= 4:
             size = struct.unpack_from("<I" if little else ">I", value)[0]
             topic = value[4:4 + size].rstrip(b"\x00").decode("utf-8", "replace")
         elif pid == PID_ENDPOINT_GUID and len(value) >= 16:
             guid = bytes(value[:16])
-        i += 4 + n
     return (guid, topic) if guid and topic else None
 
 
@@ -121,13 +127,8 @@ class Counter:
         to_qos = struct.unpack_from("<H" if flags & 1 else ">H", body, 2)[0]
         start = 4 + to_qos
         if flags & 0x02:      # inline QoS: skip its parameter list
-            j = start
-            while j + 4 <= len(body):
-                pid, n = struct.unpack_from("<HH" if flags & 1 else ">HH", body, j)
-                j += 4 + n
-                if pid == PID_SENTINEL:
-                    break
-            start = j
+            for _, _, start in _params(body, start, bool(flags & 1)):
+                pass
         found = _sedp_topic(bytes(body[start:]))
         if found is not None:
             self.topics[found[0]] = found[1]
