@@ -41,7 +41,8 @@ def test_a_slowed_vehicle_lags_then_its_uav_is_failed(tmp_path):
              AutopilotPeer(base + 1, seed=2, home=homes[1]).start()]
     domain = pick_domain({}, ids=range(220, 225))
     params = {"origin_lat": ORIGIN[0], "origin_lon": ORIGIN[1], "cell_size_m": CELL_M,
-              "heading_deg": HEADING, "altitude_m": ALT, "command_timeout_s": 0.3}
+              "heading_deg": HEADING, "altitude_m": ALT, "command_timeout_s": 0.3,
+              "takeoff_check_alt_m": 0.0}   # straight up: the 2 s timeouts are for the moves
     mission = RosMission(tmp_path / "lag.yaml", tmp_path / "run", policy="greedy",
                          uav_ids=(0, 1), record=False, domain=domain,
                          mavlink=f"udpout:127.0.0.1:{base}", mavlink_params=params,

@@ -19,7 +19,7 @@ def peer(request):
 
 @pytest.mark.parametrize("peer", [dict(autopilot="ardupilot")], indirect=True)
 def test_ardupilot_guided_flies_every_cell_in_order(peer):
-    core = make_core(peer)
+    core = make_core(peer, takeoff_check_alt_m=0.0)   # straight up (test_takeoff_check.py)
     assert run(core, lambda: flown(core, PATH[-1]), 15, PathFeed(PATH)), core.stats()
     got = [(c["command"], c["result"]) for c in peer.commands]
     assert got == [(M.MAV_CMD_SET_MESSAGE_INTERVAL, 0), (M.MAV_CMD_DO_SET_MODE, 0),
@@ -43,7 +43,7 @@ def test_ardupilot_guided_flies_every_cell_in_order(peer):
 @pytest.mark.parametrize("peer", [dict(autopilot="px4", local_origin=(47.3981, 8.5449))],
                          indirect=True)
 def test_px4_streams_local_ned_before_and_while_offboard(peer):
-    core = make_core(peer, setpoint_rate_hz=4.0)
+    core = make_core(peer, setpoint_rate_hz=4.0, takeoff_check_alt_m=0.0)
     assert run(core, lambda: flown(core, PATH[-1]), 15, PathFeed(PATH)), core.stats()
     modes = [c for c in peer.commands if c["command"] == M.MAV_CMD_DO_SET_MODE]
     assert [(c["params"][1], c["result"]) for c in modes] == [(6.0, 0)]   # OFFBOARD, accepted

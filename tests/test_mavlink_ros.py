@@ -48,7 +48,8 @@ uavs:
 """
 COMMON = {"origin_lat": ORIGIN[0], "origin_lon": ORIGIN[1], "cell_size_m": CELL_M,
           "heading_deg": HEADING, "altitude_m": ALT, "heartbeat_timeout_s": 1.5,
-          "command_timeout_s": 0.3, "mission_item_timeout_s": 0.3, "geofence_margin_m": 5.0}
+          "command_timeout_s": 0.3, "mission_item_timeout_s": 0.3, "geofence_margin_m": 5.0,
+          "takeoff_check_alt_m": 0.0}   # straight up: the setpoints counted are the moves
 PER_UAV = {0: {"autopilot": "ardupilot"}, 1: {"autopilot": "px4"},
            2: {"autopilot": "ardupilot", "mode": "mission"}}
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,

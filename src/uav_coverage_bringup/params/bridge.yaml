@@ -30,6 +30,7 @@
     hold_limit_m: 3.0           # [m] this far off its target and carried away: land, UAV failed; 0: off
     hold_window_s: 3.0          # [s] carried farther all through this long
     wind_limit_mps: 11.0        # [m/s] the vehicle's last 5 wind reports average above: land; 0: off
+    takeoff_check_alt_m: 3.0    # [m] hover here for the wind check before the climb to altitude_m; 0: off
     command_timeout_s: 1.0      # [s] COMMAND_ACK wait before a resend
     command_retries: 3          # [-] resends of a command
     mission_item_timeout_s: 1.5 # [s] mission protocol timeout per packet

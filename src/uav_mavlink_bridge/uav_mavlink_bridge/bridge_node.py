@@ -96,6 +96,9 @@ PARAMS = (
     Param("hold_window_s", 3.0, "s", "see hold_limit_m", 0.5, 30.0),
     Param("wind_limit_mps", 11.0, "m/s", "a vehicle off its cell whose last 5 wind reports "
           "average above this is landed as one that cannot hold (hold_limit_m > 0); 0: off", 0.0, 50.0),
+    Param("takeoff_check_alt_m", 3.0, "m", "take off to this height first and hover while the "
+          "vehicle's wind reports come in; the wind carried up to altitude_m (log profile) above "
+          "wind_limit_mps: it stays low and lands; 0: climb at once", 0.0, 20.0),
     Param("command_timeout_s", 1.0, "s", "wait this long for a COMMAND_ACK, then resend", 0.05, 30.0),
     Param("command_retries", 3, "-", "resends of a command before it counts as failed", 0, 20),
     Param("mission_item_timeout_s", 1.5, "s", "mission protocol timeout per packet", 0.05, 30.0),

@@ -48,6 +48,7 @@ class BridgeConfig:
     hold_limit_m: float = 3.0            # [m] farther from its target and carried away: land; 0: off
     hold_window_s: float = 3.0           # [s] carried away: farther all through this long
     wind_limit_mps: float = 11.0         # [m/s] the vehicle's mean wind above this: land; 0: off
+    takeoff_check_alt_m: float = 3.0     # [m] hover here for the wind check before the climb; 0: off
     command_timeout_s: float = 1.0       # [s] wait for a COMMAND_ACK before resending
     command_retries: int = 3             # [-] resends of a command without its ack
     mission_item_timeout_s: float = 1.5  # [s] mission protocol timeout per packet
@@ -99,6 +100,9 @@ class BridgeConfig:
         if not 0.0 <= self.wind_limit_mps <= 50.0:
             raise ConfigError(f"parameter 'wind_limit_mps' = {self.wind_limit_mps:g} [m/s] must "
                               "be in 0..50 (0: off)")
+        if not 0.0 <= self.takeoff_check_alt_m <= 20.0:
+            raise ConfigError(f"parameter 'takeoff_check_alt_m' = {self.takeoff_check_alt_m:g} "
+                              "[m] must be in 0..20 (0: off)")
         if self.arrival_tolerance_m >= self.cell_size_m:
             raise ConfigError(f"parameter 'arrival_tolerance_m' = {self.arrival_tolerance_m:g} "
                               f"[m] must be below 'cell_size_m' = {self.cell_size_m:g} [m]")

@@ -120,6 +120,8 @@ class BridgeCore(FlightPhases):
         self.carried_away = ""                 # the line, once the vehicle could not hold
         self.landing_t = 0.0                   # [s] when it began to go down (flow.py)
         self.landing_mode = "LAND"
+        self.takeoff_check = None              # the take-off's wind check (takeoff_check.py)
+        self.takeoff_alt_m = cfg.altitude_m    # [m] the take-off's first stage
         self.link_down = False                 # between a heartbeat timeout and the next heartbeat
 
     # ------------------------------------------------------------------ inputs
@@ -301,13 +303,18 @@ class BridgeCore(FlightPhases):
         """ArduPilot's wind estimate: speed [m/s], the direction it comes from [deg]."""
         if math.isfinite(msg.speed) and math.isfinite(msg.direction) and 0 <= msg.speed < 200:
             frm = math.radians(float(msg.direction))
-            self.winds.append((-msg.speed * math.cos(frm), -msg.speed * math.sin(frm)))
+            self._wind_report(-msg.speed * math.cos(frm), -msg.speed * math.sin(frm))
 
     def _on_wind_cov(self, msg, now: float) -> None:
         """PX4's wind estimate: the air's velocity north, east [m/s]."""
         n, e = float(msg.wind_x), float(msg.wind_y)
         if math.isfinite(n) and math.isfinite(e) and math.hypot(n, e) < 200:
-            self.winds.append((n, e))
+            self._wind_report(n, e)
+
+    def _wind_report(self, north: float, east: float) -> None:
+        self.winds.append((north, east))
+        if self.takeoff_check is not None:
+            self.takeoff_check.wind(north, east)
 
     def wind_ne(self, last: int = 1) -> Optional[tuple[float, float]]:
         """The mean (north, east) [m/s] of the vehicle's ``last`` wind reports (None: none)."""
@@ -333,6 +340,7 @@ class BridgeCore(FlightPhases):
         self.position = VehiclePosition(fx, fy, alt, now)
         self.position_seq += 1
         self.window.add(now, fx, fy, alt)
+        self._takeoff_check_step(now)
         if self.carried_away:                  # going down: no arrival, no next cell
             self.arrived = False
             if self.phase == "flying":

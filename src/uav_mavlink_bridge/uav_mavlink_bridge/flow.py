@@ -21,21 +21,19 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from .arrival import RadiusRead
 from .commands import CommandQueue, CommandResult, mode_params
 from .failsafe import FailsafeCheck
+from .hold_geometry import LOW_ALT_M, drift_m, past_half_margin, to_fence_m
 from .mission import MissionFlow, path_items
+from .takeoff_check import TakeoffWindCheck
 
 PX4_PRESTREAM_S = 1.0        # [s] setpoints streamed before asking for OFFBOARD
 CLIMB_FRACTION = 0.9         # [-] of altitude_m: the take-off counts as done
 CLIMB_TIMEOUT_S = 30.0
-LOW_ALT_M = 2.0              # [m] a vehicle that cannot hold goes down to this first
 LOW_TIMEOUT_S = 30.0         # [s] ... and back over it (or this long after), then LAND / RTL
 BACK_M = 2.0                 # [m] back over its cell: this close (or the arrival tolerance)
 WIND_REPORTS = 5             # the vehicle's wind reports (1 Hz) averaged, carried off its cell
 WIND_SUSTAINED = 20          # ... averaged, on its cell (as PX4's COM_WIND_MAX)
 WIND_KEPT = 30               # ... kept
 CARRIED_MPS = 0.5            # [m/s] moving away from its cell this fast: carried off
-DESCENT_MPS = 3.0            # [m/s] about the descent to LOW_ALT_M (ramps included)
-DETECT_S = 1.0               # [s] ... plus the command's way to the vehicle
-DRIFT_GAIN = 2.5             # [-] the gust goes on while it goes down: the drift speed grows
 FENCE_ROOM_M = 1.0           # [m] a landing vehicle stays this far inside the geofence
 ORIGIN_REQUEST_PERIOD_S = 1.0
 
@@ -98,15 +96,6 @@ class FlightPhases:
             self.log("info" if r.radius_m == tol else "warn", f"UAV {self.cfg.uav_id}: {line}")
             self.radius = None
 
-    def _near_fence(self, p) -> bool:
-        """Whether grid point ``p`` lies past half the geofence's margin (outside the grid)."""
-        fence = self.sp.fence
-        if fence is None:
-            return False
-        x0, x1, y0, y1 = fence.bounds
-        half = 0.5 * fence.margin_m / fence.cell_size_m
-        return not (x0 + half <= p[0] <= x1 - half and y0 + half <= p[1] <= y1 - half)
-
     def _away_mps(self, p) -> float:
         """[m/s] the vehicle's reported ground speed away from its target (its velocity along
         target -> vehicle; negative: flying back)."""
@@ -117,25 +106,6 @@ class FlightPhases:
             return 0.0
         return (v[0] * dx + v[1] * dy) / n * self.cfg.cell_size_m
 
-    def _to_fence_m(self, p, d) -> float:
-        """[m] from grid point ``p`` along grid direction ``d`` to the geofence (inf: none)."""
-        fence, n = self.sp.fence, math.hypot(*d)
-        if fence is None or n < 1e-9:
-            return math.inf
-        x0, x1, y0, y1 = fence.bounds
-        t = math.inf
-        for q, u, lo, hi in ((p[0], d[0] / n, x0, x1), (p[1], d[1] / n, y0, y1)):
-            if abs(u) > 1e-9:
-                t = min(t, ((hi if u > 0 else lo) - q) / u)
-        return max(t, 0.0) * fence.cell_size_m
-
-    def _drift_m(self, away_mps: float) -> float:
-        """[m] how far a vehicle carried off at ``away_mps`` goes on while it gets down out of
-        the wind (the descent to LOW_ALT_M + 1 at about DESCENT_MPS, the gust going on)."""
-        alt = self.position.alt_m if self.position else self.cfg.altitude_m
-        down_s = max(0.0, alt - LOW_ALT_M - 1.0) / DESCENT_MPS + DETECT_S
-        return DRIFT_GAIN * max(away_mps, 0.0) * down_s
-
     def _watch_hold(self, now: float) -> None:
         """A vehicle that cannot hold its target is landed (or, with failsafe_action rtl,
         brought home) by its autopilot's own mode, the wind it met named in one line; the UAV
@@ -145,7 +115,7 @@ class FlightPhases:
           PX4's COM_WIND_MAX): it lands on its cell before a gust carries it off;
         * the fence: off its cell (past the arrival tolerance), carried away from it
           (``_away_mps`` above CARRIED_MPS) and the drift it would still make while going
-          down (``_drift_m``) takes it within FENCE_ROOM_M of the geofence; or off its target
+          down (``hold_geometry.drift_m``) takes it within FENCE_ROOM_M of the geofence; or off its target
           by ``hold_limit_m`` and already past half the geofence margin;
         * gusts: off its cell, carried away from it and its last WIND_REPORTS wind reports
           average above ``wind_limit_mps``;
@@ -165,13 +135,15 @@ class FlightPhases:
         away = self._away_mps(p) if self.hold_watch.watching(now) else 0.0
         off = d > self.tolerance_m and away > CARRIED_MPS
         v = self.velocity or (0.0, 0.0)
+        alt = self.position.alt_m if self.position else self.cfg.altitude_m
         if limit > 0 and len(self.winds) >= WIND_SUSTAINED and steady[0] > limit:
             why = (f"its last {WIND_SUSTAINED} wind reports average {steady[0]:.1f} m/s, above "
                    f"wind_limit_mps = {limit:g}")
-        elif off and self._to_fence_m(p, v) < self._drift_m(away) + FENCE_ROOM_M:
-            why = (f"carried off at {away:.1f} m/s toward the geofence {self._to_fence_m(p, v):.1f}"
-                   f" m away (another {self._drift_m(away):.1f} m while going down)")
-        elif self._near_fence(p) and d > self.cfg.hold_limit_m:
+        elif off and to_fence_m(self.sp.fence, p, v) < drift_m(alt, away) + FENCE_ROOM_M:
+            why = (f"carried off at {away:.1f} m/s toward the geofence "
+                   f"{to_fence_m(self.sp.fence, p, v):.1f} m away (another "
+                   f"{drift_m(alt, away):.1f} m while going down)")
+        elif past_half_margin(self.sp.fence, p) and d > self.cfg.hold_limit_m:
             why = "past half the geofence margin"
         elif off and limit > 0 and len(self.winds) >= WIND_REPORTS and strong[0] > limit:
             why = (f"its last {WIND_REPORTS} wind reports average {strong[0]:.1f} m/s, above "
@@ -183,10 +155,16 @@ class FlightPhases:
         w = (f"wind {wind[0]:.1f} m/s from {wind[1]:03.0f} deg (the vehicle's estimate; mean "
              f"of its last {min(len(self.winds), 10)} reports {mean[0]:.1f} m/s)" if wind
              else "no wind estimate from the vehicle")
+        self._cannot_hold(f"{d:.1f} m off and {why}, {w}", now)
+
+    def _cannot_hold(self, why: str, now: float) -> None:
+        """Land the vehicle (``why`` in the line): first down to LOW_ALT_M over its cell, then
+        the autopilot's LAND (RTL); the UAV leaves the mission (event ``cannot_hold``)."""
         action = "RTL" if self.cfg.failsafe_action == "rtl" else "LAND"
-        line = (f"UAV {self.cfg.uav_id}: cannot hold cell {tuple(self.target)}: {d:.1f} m off "
-                f"and {why}, {w}; down to {LOW_ALT_M:g} m over its cell, then mode {action}")
+        line = (f"UAV {self.cfg.uav_id}: cannot hold cell {tuple(self.target)}: {why}; down to "
+                f"{LOW_ALT_M:g} m over its cell, then mode {action}")
         self.carried_away = line
+        self.takeoff_check = None
         self.log("error", line)
         self._event("cannot_hold", line)
         self.queue.clear()
@@ -196,6 +174,37 @@ class FlightPhases:
         self.sp.altitude_m = min(self.sp.altitude_m, LOW_ALT_M)
         self.target_dirty = True
         self.landing_mode = action
+
+    def _takeoff_check_step(self, now: float) -> None:
+        """The take-off's wind check (``takeoff_check``): hovering low over its cell until the
+        vehicle's wind reports say whether it can hold at altitude_m; then the climb, or it
+        stays low and lands (``_cannot_hold``)."""
+        check = self.takeoff_check
+        if check is None or self.phase != "flying" or self.position is None:
+            return
+        check.position(self.position.alt_m, now)
+        verdict = check.verdict(now)
+        if verdict == "climb":
+            self.takeoff_check = None
+            self.sp.altitude_m = self.cfg.altitude_m
+            self.target_dirty = True
+            self.log("info", f"UAV {self.cfg.uav_id}: take-off check: {check.line}")
+        elif verdict == "stay":
+            self.log("error", f"UAV {self.cfg.uav_id}: take-off check: {check.line}")
+            self._cannot_hold(f"the take-off check: {check.line}", now)
+
+    def _takeoff_alt(self, airborne: bool) -> float:
+        """[m] the height of the take-off's first stage: ``takeoff_check_alt_m`` when the
+        wind check is on (a wind limit, a hold watch, a vehicle on the ground and a mission
+        altitude at least 1 m above it), else ``altitude_m``; sets ``takeoff_check``."""
+        cfg = self.cfg
+        low = cfg.takeoff_check_alt_m
+        if (airborne or low <= 0 or cfg.wind_limit_mps <= 0 or cfg.hold_limit_m <= 0
+                or cfg.altitude_m < low + 1.0):
+            return cfg.altitude_m
+        self.takeoff_check = TakeoffWindCheck(low, cfg.altitude_m, cfg.wind_limit_mps)
+        self.sp.altitude_m = low
+        return low
 
     def _landing_step(self, now: float) -> None:
         """After ``cannot_hold``: once low (or after LOW_TIMEOUT_S) the autopilot's mode."""
@@ -249,7 +258,7 @@ class FlightPhases:
                 self.phase, self.climb_start = "climbing", now
         elif ph == "climbing":
             alt = self.position.alt_m if self.position else 0.0
-            if alt >= CLIMB_FRACTION * cfg.altitude_m or now - self.climb_start > CLIMB_TIMEOUT_S:
+            if alt >= CLIMB_FRACTION * self.takeoff_alt_m or now - self.climb_start > CLIMB_TIMEOUT_S:
                 self._enter_flying()
 
     def _enter_flying(self) -> None:
@@ -270,17 +279,20 @@ class FlightPhases:
             self._error(f"{r.name} failed: {r.detail} ({r.attempts} sent)")
 
     def _start_guided(self, now: float) -> None:
+        airborne = (self.armed and self.position is not None
+                    and self.position.alt_m > 0.5 * self.cfg.altitude_m)
         if self.cfg.autopilot == "px4":    # PX4 climbs to the first target in OFFBOARD
             self.phase, self.stream_start, self.climb_needed = "streaming", now, False
+            if self.cfg.takeoff:
+                self.takeoff_alt_m = self._takeoff_alt(airborne)
             return
         self._push_mode("GUIDED")
         if self.cfg.arm and not self.armed:
             self._push("arm", mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (1,))
-        airborne = (self.armed and self.position is not None
-                    and self.position.alt_m > 0.5 * self.cfg.altitude_m)
         self.climb_needed = self.cfg.takeoff and not airborne
         if self.climb_needed:
-            self._push("takeoff", mavlink.MAV_CMD_NAV_TAKEOFF, (0, 0, 0, 0, 0, 0, self.cfg.altitude_m))
+            self.takeoff_alt_m = self._takeoff_alt(airborne)
+            self._push("takeoff", mavlink.MAV_CMD_NAV_TAKEOFF, (0, 0, 0, 0, 0, 0, self.takeoff_alt_m))
         self.phase = "setup"
 
     def _start_upload(self, now: float) -> None:
