@@ -42,27 +42,32 @@ class OnboardMission:
             return True
         return time.monotonic() - t > ONBOARD_GROUND_GRACE_S
 
-    def _every_drone_done(self) -> bool:
-        """Every drone whose node was not killed has written its final status."""
+    def _read_drone_statuses(self) -> dict:
+        """Each drone's last status file, read once a poll ({uid: status}; a file not yet
+        written or half written is left out)."""
+        statuses = {}
         for uid in self.uav_ids:
-            if f"uav{uid}" in self.killed:
-                continue
             try:
-                if not json.loads(self.drone_status_path(uid).read_text()).get("done"):
-                    return False
+                statuses[uid] = json.loads(self.drone_status_path(uid).read_text())
             except (OSError, ValueError):
-                return False
-        return True
+                continue
+        self._drone_statuses = statuses
+        return statuses
+
+    def _every_drone_done(self) -> bool:
+        """Every drone whose node was not killed has written its final status (as of the
+        poll's read, ``drones_status``)."""
+        statuses = getattr(self, "_drone_statuses", None)
+        if statuses is None:
+            statuses = self._read_drone_statuses()
+        return all(statuses.get(uid, {}).get("done") for uid in self.uav_ids
+                   if f"uav{uid}" not in self.killed)
 
     def drones_status(self) -> Optional[dict]:
         """Onboard coordination: the most advanced drone's replica status (None: none yet),
         in the simulator's status fields (``missing``: the UAVs left out)."""
         best = None
-        for uid in self.uav_ids:
-            try:
-                st = json.loads(self.drone_status_path(uid).read_text())
-            except (OSError, ValueError):
-                continue
+        for st in self._read_drone_statuses().values():
             if best is None or st["step"] > best["step"]:
                 best = st
         if best is not None:
