@@ -7,7 +7,8 @@ import pytest
 
 from cli_helpers import run_cli
 from uav_coverage_tools.bench.flight import (COLUMNS, conditions, ended, landed_lines,
-                                            outside_fence_m, row, run_tracks, vehicle_ends)
+                                            outside_fence_m, row, run_armed, run_tracks,
+                                            vehicle_ends)
 
 
 def test_the_grid_of_conditions_starts_in_calm_air():
@@ -25,6 +26,15 @@ def test_the_geofence_is_the_grid_box_plus_its_margin():
     assert outside_fence_m(margin, 10, 6, 5.0) == 0.0
     out = {"0": [[0.0, 3.0, 3.0]], "1": [[0.0, 10.9, 6.0]]}       # 7 m right, 2.5 m up
     assert outside_fence_m(out, 10, 6, 5.0) == pytest.approx(2.0, abs=0.01)
+
+
+def test_only_reports_made_while_armed_count_against_the_fence():
+    tracks = {"0": [[0.0, 3.0, 3.0], [5.0, 11.2, 3.0], [30.0, 12.0, 3.0]],   # 3.5 m, then 7.5 m
+              "1": [[0.0, 10.9, 6.0]]}                                     # past; no record
+    armed = {"0": [[1.0, True], [20.0, False]]}        # armed from 1 s, landed and disarmed at 20 s
+    assert outside_fence_m(tracks, 10, 6, 5.0) == pytest.approx(7.5, abs=0.01)
+    assert outside_fence_m(tracks, 10, 6, 5.0, armed) == pytest.approx(3.5, abs=0.01)
+    assert outside_fence_m({"0": tracks["0"]}, 10, 6, 5.0, {"0": [[40.0, True]]}) == 0.0
 
 
 def test_a_run_folders_vehicle_ends_landings_and_tracks_are_read(tmp_path):
@@ -46,6 +56,7 @@ def test_a_run_folders_vehicle_ends_landings_and_tracks_are_read(tmp_path):
     lines = landed_lines(logs)
     assert len(lines) == 1 and lines[0].startswith("UAV 0: cannot hold cell (0, 0)")
     assert run_tracks(tmp_path) == {"0": [[0.0, 1.0, 2.0]]} and run_tracks(logs) == {}
+    assert run_armed(tmp_path) == {} and run_armed(logs) == {}
     m = {"mission": "demo", "policy": "greedy", "wind_mps": 12.0, "noise_m": 2.0, "uavs": 2,
          "steps": 3, "reached": False, "flight_time_s": 60.0, "max_position_error_m": 6.5,
          "arrival_timeouts": 2, "lagging": 2, "drifts": 1, "credited_unreached": 0,

@@ -82,6 +82,19 @@ def test_a_vehicle_off_its_course_is_followed_and_a_taken_cell_is_not_taken():
     assert w.uavs[1].cell == (2, 0) and f.credited_unreached(w) == 0
 
 
+def test_the_armed_flags_changes_are_kept_at_the_tracks_time():
+    w = _world()
+    f = Follower(w, 5.0)
+    f.on_armed(0, False, 99.0)               # before the first state: at 0
+    f.started(100.0)
+    f.on_armed(0, True, 101.5)
+    f.on_armed(0, True, 102.0)               # no change: not kept
+    f.on_armed(0, False, 130.25)
+    f.on_armed(1, True, 100.5)
+    armed = f.figures(w)["armed"]
+    assert armed == {"0": [[0.0, False], [1.5, True], [30.25, False]], "1": [[0.5, True]]}
+
+
 def test_closest_approach_of_two_tracks_in_time():
     from uav_coverage_core.world.flown import closest_approach
 

@@ -38,12 +38,13 @@ class FlightWiring:
 
     def watch(self, uid: int, namespace: str, latched, event_callbacks=None) -> None:
         """Subscribe ``<namespace>/vehicle_state`` of UAV ``uid`` (sensor-data QoS, as sent)
-        and, for the time of each arrival, ``<namespace>/arrived_step`` (``latched``)."""
+        and, for the time of each arrival, ``<namespace>/arrived_step`` (``latched``), and
+        its ``<namespace>/armed`` flag (``latched``)."""
         if uid in self.subs:
             return
         from geometry_msgs.msg import PointStamped
         from rclpy.qos import qos_profile_sensor_data
-        from std_msgs.msg import Int32
+        from std_msgs.msg import Bool, Int32
 
         def on_position(m, uid=uid):
             self.follower.on_position(uid, m.point.x, m.point.y, time.monotonic())
@@ -51,12 +52,16 @@ class FlightWiring:
         def on_arrived(m, uid=uid):
             self.follower.on_arrived(uid, m.data, time.monotonic())
 
+        def on_armed(m, uid=uid):
+            self.follower.on_armed(uid, m.data, time.monotonic())
+
         kw = {"event_callbacks": event_callbacks} if event_callbacks is not None else {}
         sub = self.node.create_subscription
         self.subs[uid] = (
             sub(PointStamped, f"{namespace}/vehicle_state", on_position, qos_profile_sensor_data,
                 **kw),
-            sub(Int32, f"{namespace}/arrived_step", on_arrived, latched, **kw))
+            sub(Int32, f"{namespace}/arrived_step", on_arrived, latched, **kw),
+            sub(Bool, f"{namespace}/armed", on_armed, latched, **kw))
 
     def close_step(self, arrivals) -> StepFlown:
         """The round closed: credit and correct (``Follower.close_step``), log the drifts."""

@@ -21,6 +21,9 @@ takes its UAV's cells from it. Publishes, relative to the namespace:
   ``heartbeat_timeout_s``; the bridge then sends nothing more to the vehicle (its own failsafe
   acts), commands a hold if the link comes back, and asks the simulator to fail the UAV
   through ``/swarm/fail_uav`` (uav_coverage_msgs/FailUav) when that service is there.
+* ``armed`` (std_msgs/Bool, latched): the vehicle's armed flag from its HEARTBEAT (false on
+  the ground before take-off and once it landed and disarmed; the simulator's flight record
+  keeps its changes, and the geofence figures count the reports made while armed).
 At connect the vehicle's link-loss failsafe parameters are read (``failsafe``); one that would
 do nothing stops the node with one line naming it and exit status 2, unless
 ``allow_unsafe_failsafe``; ``failsafe_set`` writes safe values first.
@@ -169,11 +172,12 @@ class BridgeNode(Node):
         self.pos_pub = self.create_publisher(PointStamped, "vehicle_state", qos_profile_sensor_data)
         self.arrived_pub = self.create_publisher(Bool, "arrived", LATCHED)
         self.lost_pub = self.create_publisher(Bool, "link_lost", LATCHED)
+        self.armed_pub = self.create_publisher(Bool, "armed", LATCHED)
         self.step_pub = self.create_publisher(Int32, "arrived_step", LATCHED)
         self.fail_client = self.create_client(FailUav, "/swarm/fail_uav")
         self.fail_tries = 0
         self.fail_timer = None
-        self.sent = {"arrived": None, "link_lost": None, "arrived_step": None}
+        self.sent = {"arrived": None, "link_lost": None, "armed": None, "arrived_step": None}
         self.position_seq = 0
         self._flags()
         self.timer = self.create_timer(TICK_S, self._tick)
@@ -226,7 +230,8 @@ class BridgeNode(Node):
                 raise FailsafeRefused(detail)
 
     def _flags(self) -> None:
-        for name, pub in (("arrived", self.arrived_pub), ("link_lost", self.lost_pub)):
+        for name, pub in (("arrived", self.arrived_pub), ("link_lost", self.lost_pub),
+                          ("armed", self.armed_pub)):
             value = bool(getattr(self.core, name))
             if value != self.sent[name]:
                 pub.publish(Bool(data=value))

@@ -76,6 +76,7 @@ class Follower:
         self.positions: dict[int, tuple[float, float, float]] = {}   # uav -> (t, fx, fy)
         self.visited: dict[int, set[Cell]] = {}            # cells each vehicle was reported in
         self.tracks: dict[int, list[list[float]]] = {}     # uav -> [[t, fx, fy], ...]
+        self.armed: dict[int, list[list]] = {}             # uav -> [[t, armed], ...] its changes
         self.last_reached: dict[int, Cell] = {}
         self.arrived_t: dict[int, float] = {}              # uav -> when its arrival came [s]
         self.max_error_m = 0.0
@@ -99,6 +100,14 @@ class Follower:
         if not track or math.hypot(fx - track[-1][1], fy - track[-1][2]) >= TRACK_STEP:
             start = self.t_start if self.t_start is not None else t
             track.append([round(float(t) - start, 3), round(float(fx), 3), round(float(fy), 3)])
+
+    def on_armed(self, uav_id: int, armed: bool, t: float) -> None:
+        """UAV ``uav_id``'s vehicle is armed (or not) as of t [s]; a change is kept, at the
+        tracks' time (0 before the first state)."""
+        log = self.armed.setdefault(int(uav_id), [])
+        if not log or log[-1][1] != bool(armed):
+            start = self.t_start if self.t_start is not None else t
+            log.append([round(max(float(t) - start, 0.0), 3), bool(armed)])
 
     def on_arrived(self, uav_id: int, step: int, t: float) -> None:
         """UAV ``uav_id``'s bridge says its vehicle reached its cell of ``step`` (at t [s]): a
@@ -201,7 +210,7 @@ class Follower:
         the last round's close), the largest position error [m] (a vehicle's reported position
         at a round's close from the centre of its commanded cell), rounds that waited for
         vehicles and their wait [s], arrival timeouts, lagging and drift events, cells credited
-        that no vehicle reached, the vehicles' tracks."""
+        that no vehicle reached, the vehicles' tracks and the changes of their armed flags."""
         flight = (self.t_last - self.t_start) if None not in (self.t_start, self.t_last) else 0.0
         return {"flight_time_s": round(flight, 3), "max_position_error_m": round(self.max_error_m, 3),
                 "rounds_waited": self.rounds_waited, "wait_s": round(self.wait_s, 3),
@@ -211,7 +220,8 @@ class Follower:
                 "credited_without_visit": self.credited_without_visit,
                 "cell_size_m": self.cell_size_m, "lag_events": self.lag_events[-200:],
                 "drift_events": self.drift_events[-200:],
-                "tracks": {str(u): tr for u, tr in sorted(self.tracks.items())}}
+                "tracks": {str(u): tr for u, tr in sorted(self.tracks.items())},
+                "armed": {str(u): log for u, log in sorted(self.armed.items())}}
 
     # ---------------------------------------------------------------- helpers
     def _credit(self, world: World, uid: int, cell: Cell) -> None:

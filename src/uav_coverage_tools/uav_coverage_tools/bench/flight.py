@@ -19,7 +19,9 @@ separation, all kinds; must be 0) and the closest horizontal approach of two veh
 (their reported tracks, every UAV at one altitude); from the logs: the vehicles that could
 not hold their cell and were landed (the bridge's line, with the wind it met), how each vehicle
 ended (``vehicle_sim``'s end line: mode, armed, on the ground), and how far the vehicles'
-reported tracks went outside the geofence (the grid's box plus ``geofence_margin_m``, 5 m).
+reported tracks went outside the geofence (the grid's box plus ``geofence_margin_m``, 5 m):
+while armed (the bridges' ``armed`` flags in the flight file: an autopilot's fence acts only
+then) and in any report (a landed vehicle's reports wander with the GNSS noise).
 Writes ``flight.md``, ``flight.json`` and ``flight.png`` into ``--out`` (default reports/flight).
 """
 from __future__ import annotations
@@ -31,7 +33,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Optional
 
 from .common import markdown_table
 
@@ -49,7 +51,8 @@ uavs:
 COLUMNS = ("mission", "policy", "wind [m/s]", "GNSS [m]", "UAVs", "steps", "reached",
            "steps / calm", "flight [s]", "max pos. error [m]", "timeouts", "lagging", "drifts",
            "credited unreached", "all viol.", "closest approach [m]", "landed (wind)",
-           "ended", "outside fence [m]", "ended outside [m]", "wall [s]")
+           "ended", "outside fence, armed [m]", "any report outside [m]", "ended outside [m]",
+           "wall [s]")
 WINDS = (0.0, 2.0, 5.0, 8.0, 12.0)        # [m/s] steady wind at 10 m
 NOISES = (0.0, 1.0, 2.0)                  # [m] GNSS error, standard deviation per axis
 POLICIES = ("greedy", "student")
@@ -107,21 +110,48 @@ def landed_lines(logs: Path) -> list[str]:
     return sorted(set(lines))
 
 
-def outside_fence_m(tracks: dict, width: int, height: int, cell_m: float) -> float:
-    """How far [m] the reported tracks went past the geofence (grid box + margin); 0: never."""
+def outside_fence_m(tracks: dict, width: int, height: int, cell_m: float,
+                    armed: Optional[dict] = None) -> float:
+    """How far [m] the reported tracks went past the geofence (grid box + margin); 0: never.
+    ``armed`` (a flight file's changes of each vehicle's armed flag): only the reports made
+    while the vehicle was armed count, as an autopilot's fence acts only then (a landed,
+    disarmed vehicle's reports wander with the GNSS noise); a vehicle with no armed record
+    counts every report."""
     worst = 0.0
-    for tr in tracks.values():
-        for _, fx, fy in tr:
+    for uid, tr in tracks.items():
+        changes = (armed or {}).get(str(uid))
+        for t, fx, fy in tr:
+            if changes and not _armed_at(changes, t):
+                continue
             dx = max(-0.5 - fx, fx - (width - 0.5), 0.0) * cell_m
             dy = max(-0.5 - fy, fy - (height - 0.5), 0.0) * cell_m
             worst = max(worst, max(dx, dy) - FENCE_MARGIN_M)     # a box, as geo.Geofence
     return round(max(worst, 0.0), 2)
 
 
+def _armed_at(changes: list, t: float) -> bool:
+    """The armed flag at t [s] from its changes ``[[t, armed], ...]`` (before the first:
+    not armed)."""
+    state = False
+    for tc, value in changes:
+        if tc > t:
+            break
+        state = bool(value)
+    return state
+
+
 def run_tracks(run: Path) -> dict:
     """The vehicles' reported tracks of a run folder (its simulator's flight.json)."""
     try:
         return json.loads((run / "flight.json").read_text()).get("tracks") or {}
+    except (OSError, ValueError):
+        return {}
+
+
+def run_armed(run: Path) -> dict:
+    """The changes of the vehicles' armed flags of a run folder (its flight.json)."""
+    try:
+        return json.loads((run / "flight.json").read_text()).get("armed") or {}
     except (OSError, ValueError):
         return {}
 
@@ -164,7 +194,8 @@ def fly(scenario: Path, out: Path, speed: float, policy: str = "greedy", wind: f
             "violations": sum(v.values()), "closest_approach_m": f.get("closest_approach_m"),
             "landed_in_wind": landed_lines(out / "logs"),
             "ends": {str(u): list(e) for u, e in sorted(ends.items())},
-            "outside_fence_m": outside_fence_m(tracks, width, height, cell_m),
+            "outside_fence_m": outside_fence_m(tracks, width, height, cell_m, run_armed(out)),
+            "outside_fence_any_m": outside_fence_m(tracks, width, height, cell_m),
             "ended_outside_m": outside_fence_m({u: tr[-1:] for u, tr in tracks.items()}, width,
                                                height, cell_m),
             "wall_s": round(wall, 1), "speed_mps": speed, "out": str(out)}
@@ -188,7 +219,8 @@ def row(m: dict) -> list:
                    m["flight_time_s"], m["max_position_error_m"], m["arrival_timeouts"],
                    m["lagging"], m["drifts"], m["credited_unreached"], m["violations"],
                    m["closest_approach_m"], len(m["landed_in_wind"]), ended(m),
-                   m["outside_fence_m"], m.get("ended_outside_m", ""), m["wall_s"]]
+                   m["outside_fence_m"], m.get("outside_fence_any_m", ""),
+                   m.get("ended_outside_m", ""), m["wall_s"]]
 
 
 def line(m: dict) -> str:
@@ -202,7 +234,8 @@ def line(m: dict) -> str:
             f"{m['lagging']}, drifts {m['drifts']}; credited unreached {m['credited_unreached']}; "
             f"violations {m['violations']}, closest approach {m['closest_approach_m']} m; "
             f"landed in wind {len(m['landed_in_wind'])}, ended {ended(m)}, outside the fence "
-            f"{m['outside_fence_m']} m (at the end {m.get('ended_outside_m', '?')} m); wall {m['wall_s']} s")
+            f"{m['outside_fence_m']} m while armed ({m.get('outside_fence_any_m', '?')} m any "
+            f"report, at the end {m.get('ended_outside_m', '?')} m); wall {m['wall_s']} s")
 
 
 def run_flight(out: Path, quick: bool = False, speed: float = 5.0,
