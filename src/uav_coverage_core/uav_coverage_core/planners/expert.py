@@ -292,9 +292,12 @@ class ExpertPlanner(Planner):
             r = tr.radius
             x0, x1 = np.clip(xy[:, 0] - r, 0, w), np.clip(xy[:, 0] + r + 1, 0, w)
             y0, y1 = np.clip(xy[:, 1] - r, 0, h), np.clip(xy[:, 1] + r + 1, 0, h)
-            diff = np.zeros((h + 1, w + 1), dtype=np.int32)
-            for ys, xs, v in ((y0, x0, 1), (y0, x1, -1), (y1, x0, -1), (y1, x1, 1)):
-                np.add.at(diff, (ys, xs), v)
+            corners = np.concatenate((y0 * (w + 1) + x0, y1 * (w + 1) + x1,    # +1 each
+                                      y0 * (w + 1) + x1, y1 * (w + 1) + x0))   # -1 each
+            n = len(xy)
+            diff = (np.bincount(corners[:2 * n], minlength=(h + 1) * (w + 1))
+                    - np.bincount(corners[2 * n:], minlength=(h + 1) * (w + 1)))
+            diff = diff.astype(np.int32).reshape(h + 1, w + 1)
             out[j] = np.cumsum(np.cumsum(diff, axis=0), axis=1)[:h, :w]
         return out
 

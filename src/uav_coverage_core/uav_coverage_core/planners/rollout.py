@@ -23,7 +23,11 @@ Values (a teacher's ``ActionValues``): a rolled-out candidate scores
 worst rolled-out one; blocked cells 0. Each reason says what its rollout gave.
 
 Cost per decision: ``k`` rollouts of up to ``horizon`` team steps, each step one expert
-decision per UAV (``benchmarks/bench_rollout.py`` measures it).
+decision per UAV (``benchmarks/bench_rollout.py`` measures it). A rollout that is a flight
+already flown this step (the expert's own pick is mostly the flight of the cell the UAV before
+took) is not flown again, and on large missions a decision's rollouts go to worker processes
+(``planners.rollout_pool``; ``benchmarks/bench_rollout_large.py`` measures both on the
+161 x 63 warehouse).
 
 Defaults, by measurement (docs/teacher.md; 2026-12-24, Table III x 20 and the general
 suite's first 3 missions a family): ``k = 8``, ``horizon = 60`` (every Table III mission
@@ -49,6 +53,7 @@ from ..world.snapshot import Snapshot
 from .base import ActionValues, Planner, blocked_cells
 from .expert import ExpertPlanner
 from .fly_ahead import RolloutWorld, flight, scenario_threshold, shortfall  # noqa: F401
+from .rollout_pool import TIE_WEIGHT, RolloutPool, StepFlights, _plan_left, fly_rollout  # noqa: F401
 
 DEFAULT_K = 8            # candidates rolled out per decision
 DEFAULT_HORIZON = 60     # [steps] a rollout flies at most (Table III missions: all of it)
@@ -62,29 +67,25 @@ BASE_KIND = "auto"       # the base expert's plan kind: the detour rule (a rollo
 # compared at the first decision; the best becomes the base expert (the default first: ties)
 PLAN_VARIANTS = ({}, {"efficiency": 0.5}, {"efficiency": 0.7}, {"efficiency": 0.9},
                  {"efficiency": 1.0}, {"cut_candidates": 8, "budget": 400})
-TIE_WEIGHT = 0.5         # < 1: the shortfall-area tie-break never outweighs one step
-
-
-def _plan_left(expert: ExpertPlanner) -> int:
-    """The steps [steps] the expert's lane plan still has to fly: its longest remaining route."""
-    st = expert._state          # noqa: SLF001 - the expert's own bookkeeping, read only
-    if st is None:
-        return 0
-    return max((len(t.route) - t.ptr for t in st.tracks.values()), default=0)
 
 
 class RolloutPlanner(Planner):
     """One-step rollout over the expert (module docstring). ``k``: candidates rolled out per
     decision (>= 1; 1 flies as the expert); ``horizon``: steps [steps] a rollout flies at most
     (None: to tau or ``step_limit``); ``step_limit``: the step [steps] at which a rollout that
-    has not reached tau stops (the missions' default ``max_steps``)."""
+    has not reached tau stops (the missions' default ``max_steps``); ``workers``: processes
+    that fly a large decision's rollouts (``planners.rollout_pool``; None: one per core, 1 in
+    a worker process; the decisions are the same whatever the number); ``reuse``: a rollout
+    that is a flight already flown this step is not flown again (the same decisions; off: for
+    measuring it)."""
 
     name = "rollout"
 
     def __init__(self, k: int = DEFAULT_K, horizon: Optional[int] = DEFAULT_HORIZON,
                  step_limit: int = 300, replan: bool = DEFAULT_REPLAN,
                  budget: Optional[int] = DEFAULT_BUDGET, plans: bool = DEFAULT_PLANS,
-                 min_q: float = DEFAULT_MIN_Q):
+                 min_q: float = DEFAULT_MIN_Q, workers: Optional[int] = None,
+                 reuse: bool = True):
         if int(k) < 1:
             raise ValueError(f"k must be >= 1, got {k}")
         if horizon is not None and int(horizon) < 1:
@@ -103,6 +104,10 @@ class RolloutPlanner(Planner):
         self.min_q = float(min_q)
         self.base = ExpertPlanner(plan_kind=BASE_KIND)
         self._replan_at: Optional[int] = None   # the step at which the base plans anew
+        self.pool = RolloutPool(workers)
+        self.reuse = bool(reuse)
+        self.step_flights = StepFlights()   # this step's flights, for the UAVs after
+        self.reused = 0             # rollouts not flown: a flight of this step was the same
         self.rollouts = 0           # rollouts flown since reset
         self.rollout_steps = 0      # team steps flown in them
         self.last: dict = {}        # the last score's rollouts: {"expert": .., "chosen": ..}
@@ -111,7 +116,12 @@ class RolloutPlanner(Planner):
         self.base = ExpertPlanner(plan_kind=BASE_KIND)
         self.plan_choice = {}
         self._replan_at = None
-        self.rollouts = self.rollout_steps = 0
+        self.step_flights = StepFlights()
+        self.rollouts = self.rollout_steps = self.reused = 0
+
+    def close(self) -> None:
+        """Stop the worker processes (they start again when needed)."""
+        self.pool.close()
 
     def _sync(self, snap: Snapshot) -> None:
         """A new plan chosen for this step (``replan``): the base expert forgets its plan."""
@@ -119,9 +129,9 @@ class RolloutPlanner(Planner):
             self.base.reset()
             self._replan_at = None
         if self.plans and self.base._state is None:   # noqa: SLF001 - no plan yet
-            flown = [(self.rollout(snap, ExpertPlanner(plan_search=v, plan_kind=BASE_KIND), {})[0], i)
-                     for i, v in enumerate(PLAN_VARIANTS)]
-            self.plan_choice = PLAN_VARIANTS[min(flown)[1]]
+            flown = self._fly([(snap, ExpertPlanner(plan_search=v, plan_kind=BASE_KIND), {}, False)
+                               for v in PLAN_VARIANTS])
+            self.plan_choice = PLAN_VARIANTS[min((o[0], i) for i, o in enumerate(flown))[1]]
             self.base = ExpertPlanner(plan_search=self.plan_choice, plan_kind=BASE_KIND)
 
     def prepare(self, snap: Snapshot, uav_id: int) -> None:
@@ -132,33 +142,39 @@ class RolloutPlanner(Planner):
     def rollout(self, snap: Snapshot, expert: ExpertPlanner, claimed: dict[int, Cell],
                 replan: bool = False) -> tuple:
         """Fly ahead from ``snap`` with the UAVs of ``claimed`` on their claims and the rest of
-        the team deciding as ``expert`` (a fork: it is changed). Returns ``(cost, steps,
-        reached)``: ``steps`` [steps] flown, ``cost`` those plus the cost-to-go when cut at the
-        horizon, plus ``TIE_WEIGHT`` times the mean shortfall share over the flight.
-        ``replan``: the expert makes a new plan at the next step."""
-        need0 = max(shortfall(snap), 1)
-        horizon = self.horizon
-        if self.budget is not None:     # at most ``budget`` UAV decisions a rollout
-            horizon = max(1, min(horizon or self.budget, self.budget // max(len(snap.order), 1)))
-        area = 0.0
-        self.rollouts += 1
-        # the rest of this step in the chain, then every UAV as the expert (base.decide_team)
-        for steps, world in enumerate(flight(snap, expert, claimed,
-                                             after_first=expert.reset if replan else None), 1):
-            area += world.shortfall / need0
-            if world.shortfall == 0 or world.step >= self.step_limit:
-                break
-            if horizon is not None and steps >= horizon:
-                break
-        self.rollout_steps += steps
-        reached = world.shortfall == 0
-        cost = float(steps)
-        if not reached and world.step < self.step_limit:
-            expert.prepare(world.snapshot(), snap.order[0])   # the plan as of the last step
-            cost += max(_plan_left(expert), 1)
-        elif not reached:
-            cost += world.shortfall / need0
-        return cost + TIE_WEIGHT * area / steps, steps, reached
+        the team deciding as ``expert`` (a fork: it is changed); ``rollout_pool.fly_rollout``.
+        Returns ``(cost, steps, reached)``; ``replan``: a new plan at the next step."""
+        return self._fly([(snap, expert, claimed, replan)])[0][:3]
+
+    def _fly(self, todo: list[tuple]) -> list[tuple]:
+        """``fly_rollout`` of each ``(snap, expert, claims, replan)``, in workers where that
+        pays; counted."""
+        jobs = [(s, e, c, self.horizon, self.budget, self.step_limit, p) for s, e, c, p in todo]
+        out = self.pool.run(jobs)
+        self.rollouts += len(out)
+        self.rollout_steps += sum(o[1] for o in out)
+        return out
+
+    def _flights(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell], cells: list,
+                 tried: list[tuple]) -> dict:
+        """The outcome of each tried ``(candidate, replan)``: a flight of this step that was
+        the same (``rollout_pool.StepFlights``), else flown (in workers where that pays)."""
+        self.step_flights.at(snap, self.base, self.base._state)   # noqa: SLF001 - its plan
+        flown, todo = {}, []
+        for k, p in tried:
+            claims = {**claimed, uav_id: cells[k]}
+            same = None if p or not self.reuse else self.step_flights.find(claims)
+            if same is not None:
+                flown[(k, p)] = same
+                self.reused += 1
+            else:
+                todo.append(((k, p), claims))
+        for ((k, p), claims), outcome in zip(todo, self._fly(
+                [(snap, self.base.fork(), claims, replan) for (_, replan), claims in todo])):
+            flown[(k, p)] = outcome
+            if not p:
+                self.step_flights.keep(claims, outcome)
+        return flown
 
     # ------------------------------------------------------------------- scoring
     def score(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> ActionValues:
@@ -178,8 +194,7 @@ class RolloutPlanner(Planner):
         pending = self._replan_at == snap.step + 1
         plans = (pending,) if pending or not self.replan else (False, True)
         tried = [(k, p) for k in top for p in plans]        # the expert's own pick first
-        flown = {(k, p): self.rollout(snap, self.base.fork(), {**claimed, uav_id: cells[k]}, p)
-                 for k, p in tried}
+        flown = self._flights(snap, uav_id, claimed, cells, tried)
         first = min(tried, key=lambda kp: (flown[kp][0], tried.index(kp)))
         best, new_plan = first
         outcome = {k: min((flown[(k, p)] for p in plans), key=lambda o: o[0]) for k in top}
@@ -188,12 +203,12 @@ class RolloutPlanner(Planner):
             self._replan_at = snap.step + 1
         best_cost = outcome[best][0]
         expert_steps = flown[tried[0]][1]
-        self.last = {"expert": flown[tried[0]], "chosen": outcome[best], "cell": cells[best],
+        self.last = {"expert": flown[tried[0]][:3], "chosen": outcome[best][:3], "cell": cells[best],
                      "new_plan": new_plan}
         scores = [0.0] * len(cells)
         reasons = list(base.reasons)
         for k in top:
-            cost, steps, reached = outcome[k]
+            cost, steps, reached = outcome[k][:3]
             q = 100.0 * math.exp(-max(0.0, cost - best_cost))
             scores[k] = q if k == best else min(q, 99.99)
             what = f"tau in {steps} step(s)" if reached else f"{steps} step(s) flown, ~{cost:.0f} to tau"

@@ -170,11 +170,15 @@ class StepField:
         g = self.graph
         out = np.full(len(cells), UNREACHABLE, dtype=np.int64)
         want: dict[int, list[int]] = {}
-        left = 0
+        rows: dict[int, int] = {}        # y -> the x bits asked for (small integers)
+        stride = g.stride
         for k, c in enumerate(cells):
-            b = g.bit(c)
-            want.setdefault(b, []).append(k)
-            left |= 1 << b
+            x, y = c[0], c[1]
+            want.setdefault(y * stride + x, []).append(k)
+            rows[y] = rows.get(y, 0) | (1 << x)
+        left = 0
+        for y, xs in rows.items():       # one shift of the grid's width per row, not per cell
+            left |= xs << (y * stride)
         left &= g.free
         level = 0
         while left:
