@@ -4,6 +4,7 @@ here, one by one."""
 from __future__ import annotations
 
 import multiprocessing
+import pickle
 
 import pytest
 
@@ -82,8 +83,8 @@ def test_a_flight_is_reused_only_where_its_first_moves_are_the_claims():
     assert f.find({0: (1, 1)}) is None                    # another plan: forgotten
 
 
-def _child_workers(q):
-    q.put(auto_workers())
+def _child_workers(q, pool):
+    q.put((auto_workers(), pool.workers))
 
 
 def test_workers_checked_and_one_in_a_worker_process():
@@ -92,9 +93,11 @@ def test_workers_checked_and_one_in_a_worker_process():
     with pytest.raises(ValueError, match="workers must be"):
         RolloutPlanner(workers=0)
     assert auto_workers() >= 1
-    ctx = multiprocessing.get_context("fork")
+    pool = RolloutPool()                  # copied into the child: one worker there, itself
+    assert pool.workers == auto_workers() and pickle.loads(pickle.dumps(pool))._executor is None
+    ctx = multiprocessing.get_context("spawn")
     q = ctx.Queue()
-    p = ctx.Process(target=_child_workers, args=(q,))
+    p = ctx.Process(target=_child_workers, args=(q, pool))
     p.start()
-    assert q.get(timeout=30) == 1
+    assert q.get(timeout=60) == (1, 1)
     p.join(timeout=30)

@@ -91,8 +91,14 @@ class RolloutPool:
     def __init__(self, workers: Optional[int] = None):
         if workers is not None and int(workers) < 1:
             raise ValueError(f"workers must be >= 1 (or None: one per core), got {workers}")
-        self.workers = auto_workers() if workers is None else int(workers)
+        self.asked = None if workers is None else int(workers)
         self._executor: Optional[ProcessPoolExecutor] = None
+
+    @property
+    def workers(self) -> int:
+        """The processes it flies in: as asked, or ``auto_workers()`` in the process it is in
+        (a planner copied into a worker process flies there alone)."""
+        return auto_workers() if self.asked is None else self.asked
 
     def run(self, jobs: list[tuple]) -> list[tuple]:
         """``fly_rollout(*job)`` of each job, in order."""
@@ -115,7 +121,7 @@ class RolloutPool:
             self._executor = None
 
     def __getstate__(self):        # a planner copied into a worker takes no processes along
-        return {"workers": self.workers, "_executor": None}
+        return {"asked": self.asked, "_executor": None}
 
 
 class StepFlights:
