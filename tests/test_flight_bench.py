@@ -7,8 +7,7 @@ import pytest
 
 from cli_helpers import run_cli
 from uav_coverage_tools.bench.flight import (COLUMNS, conditions, ended, landed_lines,
-                                            outside_fence_m, row, run_armed, run_tracks,
-                                            vehicle_ends)
+                                            outside_fence_m, row, run_tracks, vehicle_ends)
 
 
 def test_the_grid_of_conditions_starts_in_calm_air():
@@ -56,7 +55,6 @@ def test_a_run_folders_vehicle_ends_landings_and_tracks_are_read(tmp_path):
     lines = landed_lines(logs)
     assert len(lines) == 1 and lines[0].startswith("UAV 0: cannot hold cell (0, 0)")
     assert run_tracks(tmp_path) == {"0": [[0.0, 1.0, 2.0]]} and run_tracks(logs) == {}
-    assert run_armed(tmp_path) == {} and run_armed(logs) == {}
     m = {"mission": "demo", "policy": "greedy", "wind_mps": 12.0, "noise_m": 2.0, "uavs": 2,
          "steps": 3, "reached": False, "flight_time_s": 60.0, "max_position_error_m": 6.5,
          "arrival_timeouts": 2, "lagging": 2, "drifts": 1, "credited_unreached": 0,

@@ -10,7 +10,7 @@ import subprocess
 import sys
 
 from ros_helpers import processes_mentioning
-from uav_coverage_tools.bench.flight import outside_fence_m, run_armed, run_tracks, vehicle_ends
+from uav_coverage_tools.bench.flight import outside_fence_m, run_tracks, vehicle_ends
 from uav_coverage_tools.runner.ros_mission import pick_domain
 
 SCENARIO = """\
@@ -50,7 +50,7 @@ def test_a_mission_in_5_mps_wind_with_gusts_and_gnss_noise_flies_to_tau(tmp_path
     assert f["arrival_timeouts"] == 0, f
     tracks = run_tracks(out)
     assert sorted(tracks) == ["0", "1"] and outside_fence_m(tracks, 8, 6, 5.0) == 0.0
-    armed = run_armed(out)       # every bridge's armed flag came: armed once it took off
+    armed = f["armed"]           # every bridge's armed flag came: armed once it took off
     assert sorted(armed) == ["0", "1"] and all(any(a for _, a in armed[u]) for u in armed), armed
     ends = vehicle_ends(out / "logs")
     assert sorted(ends) == [0, 1], ends

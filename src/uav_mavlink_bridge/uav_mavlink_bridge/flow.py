@@ -189,8 +189,7 @@ class FlightPhases:
             self.sp.altitude_m = self.cfg.altitude_m
             self.target_dirty = True
             self.log("info", f"UAV {self.cfg.uav_id}: take-off check: {check.line}")
-        elif verdict == "stay":
-            self.log("error", f"UAV {self.cfg.uav_id}: take-off check: {check.line}")
+        elif verdict == "stay":           # said once, in the cannot-hold line
             self._cannot_hold(f"the take-off check: {check.line}", now)
 
     def _takeoff_alt(self, airborne: bool) -> float:

@@ -52,8 +52,8 @@ from ..world.grid import Cell
 from ..world.snapshot import Snapshot
 from .base import ActionValues, Planner, blocked_cells
 from .expert import ExpertPlanner
-from .fly_ahead import RolloutWorld, flight, scenario_threshold, shortfall  # noqa: F401
-from .rollout_pool import TIE_WEIGHT, RolloutPool, StepFlights, _plan_left, fly_rollout  # noqa: F401
+from .fly_ahead import scenario_threshold  # noqa: F401  (the rollout's tests read it here)
+from .rollout_pool import RolloutPool, StepFlights
 
 DEFAULT_K = 8            # candidates rolled out per decision
 DEFAULT_HORIZON = 60     # [steps] a rollout flies at most (Table III missions: all of it)

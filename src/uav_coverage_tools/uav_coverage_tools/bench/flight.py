@@ -148,14 +148,6 @@ def run_tracks(run: Path) -> dict:
         return {}
 
 
-def run_armed(run: Path) -> dict:
-    """The changes of the vehicles' armed flags of a run folder (its flight.json)."""
-    try:
-        return json.loads((run / "flight.json").read_text()).get("armed") or {}
-    except (OSError, ValueError):
-        return {}
-
-
 def fly(scenario: Path, out: Path, speed: float, policy: str = "greedy", wind: float = 0.0,
         noise: float = 0.0) -> dict:
     """One mission flown by ``uav-coverage run --ros --mavlink sim --wait-for-arrival``."""
@@ -194,7 +186,7 @@ def fly(scenario: Path, out: Path, speed: float, policy: str = "greedy", wind: f
             "violations": sum(v.values()), "closest_approach_m": f.get("closest_approach_m"),
             "landed_in_wind": landed_lines(out / "logs"),
             "ends": {str(u): list(e) for u, e in sorted(ends.items())},
-            "outside_fence_m": outside_fence_m(tracks, width, height, cell_m, run_armed(out)),
+            "outside_fence_m": outside_fence_m(tracks, width, height, cell_m, f.get("armed")),
             "outside_fence_any_m": outside_fence_m(tracks, width, height, cell_m),
             "ended_outside_m": outside_fence_m({u: tr[-1:] for u, tr in tracks.items()}, width,
                                                height, cell_m),

@@ -306,11 +306,12 @@ class RosMission(OnboardMission):
         except (OSError, ValueError):
             status = None
         if self.coordination == "onboard":   # the drones lead; the ground may lag or be gone
-            drones = self.drones_status()
+            statuses = self.read_drone_statuses()
+            drones = self.drones_status(statuses)
             if drones is not None and (status is None or "sim" in self.killed
                                        or drones["step"] > status["step"]):
                 status = {**(status or {}), **drones, "done": self._ground_caught_up(
-                    drones, status)}
+                    drones, status, statuses)}
         return status
 
     def check_nodes(self, status: Optional[dict]) -> None:

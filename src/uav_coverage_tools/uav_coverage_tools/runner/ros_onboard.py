@@ -30,19 +30,19 @@ class OnboardMission:
                 "wait_for_publishers": len(self.uav_ids),
                 "status_file": str(self.drone_status_path(uid)), **self.chain_params()}
 
-    def _ground_caught_up(self, drones: dict, ground: Optional[dict]) -> bool:
+    def _ground_caught_up(self, drones: dict, ground: Optional[dict], statuses: dict) -> bool:
         """Onboard: the mission is over once the drones are done and the ground observer has
         recorded the end too (or is gone, or still lags ``ONBOARD_GROUND_GRACE_S`` later)."""
         if not drones.get("done"):
             return False
         t = self.warned_t.setdefault("drones_done", time.monotonic())
-        if not self._every_drone_done() and time.monotonic() - t < ONBOARD_DRONES_GRACE_S:
+        if not self._every_drone_done(statuses) and time.monotonic() - t < ONBOARD_DRONES_GRACE_S:
             return False        # the others close the last round a moment later
         if ground is None or ground.get("done") or "sim" in self.killed:
             return True
         return time.monotonic() - t > ONBOARD_GROUND_GRACE_S
 
-    def _read_drone_statuses(self) -> dict:
+    def read_drone_statuses(self) -> dict:
         """Each drone's last status file, read once a poll ({uid: status}; a file not yet
         written or half written is left out)."""
         statuses = {}
@@ -51,23 +51,20 @@ class OnboardMission:
                 statuses[uid] = json.loads(self.drone_status_path(uid).read_text())
             except (OSError, ValueError):
                 continue
-        self._drone_statuses = statuses
         return statuses
 
-    def _every_drone_done(self) -> bool:
-        """Every drone whose node was not killed has written its final status (as of the
-        poll's read, ``drones_status``)."""
-        statuses = getattr(self, "_drone_statuses", None)
-        if statuses is None:
-            statuses = self._read_drone_statuses()
+    def _every_drone_done(self, statuses: dict) -> bool:
+        """Every drone whose node was not killed has written its final status (``statuses``:
+        the poll's ``read_drone_statuses``)."""
         return all(statuses.get(uid, {}).get("done") for uid in self.uav_ids
                    if f"uav{uid}" not in self.killed)
 
-    def drones_status(self) -> Optional[dict]:
-        """Onboard coordination: the most advanced drone's replica status (None: none yet),
-        in the simulator's status fields (``missing``: the UAVs left out)."""
+    def drones_status(self, statuses: dict) -> Optional[dict]:
+        """Onboard coordination: the most advanced drone's replica status (None: none yet) of
+        the poll's ``statuses``, in the simulator's status fields (``missing``: the UAVs left
+        out)."""
         best = None
-        for st in self._read_drone_statuses().values():
+        for st in statuses.values():
             if best is None or st["step"] > best["step"]:
                 best = st
         if best is not None:
