@@ -9,7 +9,7 @@ Two parts, in one run:
   one per core); wall time per team step and the ratios. The decisions must be the same: the
   script stops with an error if they are not.
 - ``--whole``: the whole mission with the default teacher: steps to tau, wall time [s], the
-  expert's steps beside it.
+  expert's steps beside it, the lower bound and the violations (``runner.headless.audit``).
 
     .venv/bin/python benchmarks/bench_rollout_large.py --steps 6 --whole
 """
@@ -61,7 +61,7 @@ def side_by_side(sc, steps: int) -> None:
 def whole(sc, budget=None) -> None:
     from uav_coverage_core.planners.expert import ExpertPlanner
     from uav_coverage_core.planners.rollout import BASE_KIND, RolloutPlanner
-    from uav_coverage_tools.runner.headless import run_mission
+    from uav_coverage_tools.runner.headless import audit, run_mission
 
     t = time.perf_counter()
     expert = run_mission(sc, ExpertPlanner(plan_kind=BASE_KIND))
@@ -75,7 +75,8 @@ def whole(sc, budget=None) -> None:
     print(f"whole mission ({what}): rollout {r.world.steps_to_threshold()} steps to tau in {wall:.0f} s "
           f"({wall / 60:.1f} min; {p.rollouts} rollouts, {p.reused} reused, {p.pool.workers} "
           f"worker(s)); its base expert {expert.world.steps_to_threshold()} steps in "
-          f"{t_expert:.1f} s; lower bound {r.world.lower_bound()}")
+          f"{t_expert:.1f} s; lower bound {r.world.lower_bound()}; violations "
+          f"{sum(audit(r).values())}")
 
 
 def main(argv=None) -> int:

@@ -69,3 +69,22 @@ def test_travel_bound_equals_its_definition():
         need = int(np.ceil(0.99 * free.sum() - 1e-9))
         assert travel_lower_bound(free, starts, radii, need) == brute_travel(free, starts,
                                                                             radii, need)
+
+
+def test_fields_to_a_cell_are_shared_per_graph_and_dropped_oldest_first(monkeypatch):
+    from uav_coverage_core.world import reach
+
+    rng = np.random.default_rng(5)
+    free = random_map(rng, 20, 24, 0.3)
+    g, other = MoveGraph(free, 1), MoveGraph(free.copy(), 1)
+    cell = tuple(int(v) for v in np.argwhere(free)[0][::-1])
+    f = reach.field_to(g, cell)
+    assert reach.field_to(g, cell) is f and reach.field_to(other, cell) is not f
+    assert np.array_equal(f.array(), StepField(g, g.cells_bits([cell])).array())
+    monkeypatch.setattr(reach, "TO_FIELDS_MAX", 3)
+    reach._TO_FIELDS.clear()
+    cells = [tuple(int(v) for v in c[::-1]) for c in np.argwhere(free)[:4]]
+    kept = [reach.field_to(g, c) for c in cells[:3]]
+    assert reach.field_to(g, cells[0]) is kept[0]            # asked again: the newest now
+    reach.field_to(g, cells[3])                              # the fourth drops the oldest (1)
+    assert reach.field_to(g, cells[0]) is kept[0] and reach.field_to(g, cells[1]) is not kept[1]

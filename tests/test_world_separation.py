@@ -126,3 +126,37 @@ def test_scenario_field_is_validated_and_saved(tmp_path):
     with pytest.raises(ScenarioError, match=r"min_separation: out of range: must be a number in "
                                             r"\[0, 3\]"):
         load_scenario(p)
+
+
+def test_near_moves_and_first_unblocked_match_their_definitions():
+    """The pre-filter of the separation check keeps exactly the moves whose box is within
+    ``reach + max(min_sep, 1)`` (Chebyshev gap), and the lazy test of the expert's decision
+    finds the first ranked candidate that ``blocked_cells`` leaves free."""
+    from uav_coverage_core.planners.base import first_unblocked
+    from uav_coverage_core.world.separation import near_moves
+
+    def gap(cell, b0, b1):
+        dx = max(min(b0[0], b1[0]) - cell[0], cell[0] - max(b0[0], b1[0]), 0)
+        dy = max(min(b0[1], b1[1]) - cell[1], cell[1] - max(b0[1], b1[1]), 0)
+        return max(dx, dy)
+
+    rng = random.Random(7)
+    for _ in range(3000):
+        c = (rng.randint(0, 12), rng.randint(0, 12))
+        others = [((rng.randint(0, 12), rng.randint(0, 12)), (rng.randint(0, 12), rng.randint(0, 12)))
+                  for _ in range(rng.randint(0, 5))]
+        r, sep = rng.randint(0, 4), rng.choice([0.0, 0.5, 1.0, 1.5, 2.0, 3.0])
+        want = [m for m in others if gap(c, *m) < r + max(sep, 1.0)]
+        assert near_moves(c, others, r, sep) == want
+    for seed in range(40):
+        n = rng.randint(2, 6)
+        cells = rng.sample([(x, y) for x in range(7) for y in range(7)], n)
+        w = world(cells, [rng.randint(1, 2) for _ in cells], min_sep=rng.choice([0.0, 1.0, 1.5]), w=7, h=7)
+        snap = w.snapshot()
+        claimed = {i: rng.choice(snap.actions(i)) for i in range(rng.randint(0, n - 1))}
+        me = len(claimed)
+        acts = snap.actions(me)
+        blocked = blocked_cells(snap, me, claimed)
+        ranked = rng.sample(range(len(acts)), len(acts))
+        free = [k for k in ranked if acts[k] not in blocked]
+        assert first_unblocked(snap, me, claimed, acts, ranked) == (free[0] if free else None)

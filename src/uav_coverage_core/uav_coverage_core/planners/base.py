@@ -9,10 +9,10 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Iterable, Optional
+from typing import Iterable, Optional, Sequence
 
 from ..world.grid import Cell
-from ..world.separation import separation_blocked
+from ..world.separation import conflict, near_moves, separation_blocked
 from ..world.snapshot import Snapshot
 
 
@@ -42,6 +42,36 @@ def blocked_cells(snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> set[
     cells of the other UAVs that have not decided yet (they may stay), and those whose move
     would swap with, or pass closer than ``snap.min_separation`` to, one of those moves
     (``world.separation``: the rules would refuse it)."""
+    blocked, others = _held(snap, uav_id, claimed)
+    me = snap.by_id.get(uav_id)
+    if me is not None and others:
+        blocked |= separation_blocked(me.cell, snap.actions(uav_id), others, me.radius,
+                                      snap.min_separation)
+    return blocked
+
+
+def first_unblocked(snap: Snapshot, uav_id: int, claimed: dict[int, Cell], cells: Sequence[Cell],
+                    ranked: Iterable[int]) -> Optional[int]:
+    """The first index of ``ranked`` (into ``cells``, candidates of ``snap.actions``) whose
+    cell ``blocked_cells`` would not hold, testing only as far as that one; None when all
+    are blocked."""
+    held, others = _held(snap, uav_id, claimed)
+    me = snap.by_id.get(uav_id)
+    near = near_moves(me.cell, others, me.radius, snap.min_separation) if me is not None else []
+    sep = snap.min_separation
+    for k in ranked:
+        c = cells[k]
+        if c in held:
+            continue
+        if near and c != me.cell and any(conflict(me.cell, c, b0, b1, sep) for b0, b1 in near):
+            continue
+        return k
+    return None
+
+
+def _held(snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> tuple[set, list]:
+    """The cells claimed or held by an undecided UAV, and every other UAV's ``(start,
+    target)`` (an undecided one staying)."""
     blocked = set(claimed.values())
     others = []
     for a in snap.agents:
@@ -52,11 +82,7 @@ def blocked_cells(snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> set[
         else:
             blocked.add(a.cell)
             others.append((a.cell, a.cell))
-    me = snap.by_id.get(uav_id)
-    if me is not None and others:
-        blocked |= separation_blocked(me.cell, snap.actions(uav_id), others, me.radius,
-                                      snap.min_separation)
-    return blocked
+    return blocked, others
 
 
 def choose(values: ActionValues, blocked: Iterable[Cell], current: Cell) -> Cell:

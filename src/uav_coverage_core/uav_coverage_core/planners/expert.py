@@ -35,8 +35,8 @@ import numpy as np
 
 from ..world.grid import Cell, chebyshev, footprint_slices
 from ..world.snapshot import Snapshot
-from .base import ActionValues, Planner, blocked_cells, decide_one
-from .expert_lanes import make_plan
+from .base import ActionValues, Planner, blocked_cells, decide_one, first_unblocked
+from .expert_lanes import make_plan, swept_by_routes
 from .expert_regions import arrival_steps, detour, region_masks
 from .expert_partition import Rect, rect_count
 from .fly_ahead import fly
@@ -268,38 +268,15 @@ class ExpertPlanner(Planner):
         done = [i for i, tr in st.tracks.items()
                 if tr.target is None and (tr.area is None or not tr.area.any())]
         if done:
-            counts = self._sweep_counts(st, uncovered.shape)
-            for j, tr in st.tracks.items():
-                if tr.area is not None and tr.area.any():
-                    counts[j] = tr.area.astype(np.int32)
-            total = sum(counts.values()) if counts else np.zeros(uncovered.shape, np.int32)
+            # a done UAV has neither route nor area left, so every done UAV helps where the
+            # others' routes and areas do not reach: one table of all of them serves each
+            swept = swept_by_routes(st.tracks.values(), uncovered.shape)
+            for tr in st.tracks.values():
+                if tr.area is not None:
+                    swept |= tr.area
             for i in done:
-                swept = (total - counts[i] if i in counts else total) > 0
                 ctx.help_target[i] = self._help_target(uncovered, swept)
         return ctx
-
-    @staticmethod
-    def _sweep_counts(st: _State, shape: tuple[int, int]) -> dict[int, np.ndarray]:
-        """Per UAV with route left: how many footprints of the next 400 waypoints of its route
-        cover each cell ``(H, W)`` (a difference table of the boxes, summed)."""
-        h, w = shape
-        out = {}
-        for j, tr in st.tracks.items():
-            ahead = tr.route[tr.ptr:tr.ptr + 400]
-            if not ahead:
-                continue
-            xy = np.asarray(ahead, dtype=np.int64)
-            r = tr.radius
-            x0, x1 = np.clip(xy[:, 0] - r, 0, w), np.clip(xy[:, 0] + r + 1, 0, w)
-            y0, y1 = np.clip(xy[:, 1] - r, 0, h), np.clip(xy[:, 1] + r + 1, 0, h)
-            corners = np.concatenate((y0 * (w + 1) + x0, y1 * (w + 1) + x1,    # +1 each
-                                      y0 * (w + 1) + x1, y1 * (w + 1) + x0))   # -1 each
-            n = len(xy)
-            diff = (np.bincount(corners[:2 * n], minlength=(h + 1) * (w + 1))
-                    - np.bincount(corners[2 * n:], minlength=(h + 1) * (w + 1)))
-            diff = diff.astype(np.int32).reshape(h + 1, w + 1)
-            out[j] = np.cumsum(np.cumsum(diff, axis=0), axis=1)[:h, :w]
-        return out
 
     @staticmethod
     def _help_target(uncovered: np.ndarray, swept: np.ndarray) -> np.ndarray:
@@ -360,9 +337,9 @@ class ExpertPlanner(Planner):
         ctx = self._prepare(snap)
         return self._cost(ctx, uav_id, cells, self._radius(snap, uav_id))
 
-    def _values(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell], cells: list[Cell]):
-        """``(gains, cost, values, blocked, free_k)`` of ``cells`` (module docstring); the
-        best free one is remembered as the UAV's advised cell."""
+    def _value_parts(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell],
+                     cells: list[Cell]):
+        """``(gains, cost, values)`` of ``cells`` (module docstring)."""
         ctx = self._prepare(snap)
         r = self._radius(snap, uav_id)
         rate = float(step_rate(r))
@@ -373,7 +350,8 @@ class ExpertPlanner(Planner):
         new = ctx.uncovered[y0:y1, x0:x1].copy()
         for j, c in claimed.items():
             other = snap.by_id.get(j)
-            if other is not None:
+            # a claimed footprint more than 2r + its radius away misses the window
+            if other is not None and max(abs(c[0] - ex), abs(c[1] - ey)) <= 2 * r + other.radius:
                 rows, cols = footprint_slices(tuple(c), other.radius, snap.width, snap.height)
                 new[max(rows.start - y0, 0):max(rows.stop - y0, 0),
                     max(cols.start - x0, 0):max(cols.stop - x0, 0)] = False
@@ -381,7 +359,12 @@ class ExpertPlanner(Planner):
         ys = np.fromiter((c[1] - y0 for c in cells), dtype=np.int64, count=len(cells))
         gains = box_counts(summed_area(new), xs, ys, r).astype(float)
         cost = self._cost(ctx, uav_id, cells, r)
-        values = gains - rate * cost
+        return gains, cost, gains - rate * cost
+
+    def _values(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell], cells: list[Cell]):
+        """``(gains, cost, values, blocked, free_k)`` of ``cells`` (module docstring); the
+        best free one is remembered as the UAV's advised cell."""
+        gains, cost, values = self._value_parts(snap, uav_id, claimed, cells)
         blocked = blocked_cells(snap, uav_id, claimed)
         free_k = [k for k, c in enumerate(cells) if c not in blocked]
         if self.track_advice:     # the first of the best free values (numpy: first maximum)
@@ -393,14 +376,19 @@ class ExpertPlanner(Planner):
     def decide(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> Cell:
         """The cell ``decide_one`` would pick from ``score`` (the first best free candidate;
         staying when all are blocked), with the same bookkeeping, without the values and
-        reasons (the rollout teacher flies the expert ahead with it)."""
+        reasons (the rollout teacher flies the expert ahead with it): the candidates are
+        tested for blocking best first, only as far as the first free one."""
         cells = snap.actions(uav_id)
         if not cells:
             return snap.agent(uav_id).cell
         if self._greedy_plan(snap):
             return decide_one(self._greedy, snap, uav_id, claimed).cell
-        _, _, values, _, free_k = self._values(snap, uav_id, claimed, cells)
-        return cells[free_k[int(np.argmax(values[free_k]))]] if free_k else snap.agent(uav_id).cell
+        values = self._value_parts(snap, uav_id, claimed, cells)[2]
+        k = first_unblocked(snap, uav_id, claimed, cells, np.argsort(-values, kind="stable").tolist())
+        cell = snap.agent(uav_id).cell if k is None else cells[k]
+        if self.track_advice:
+            self._state.tracks[uav_id].advised = cell
+        return cell
 
     def score(self, snap: Snapshot, uav_id: int, claimed: dict[int, Cell]) -> ActionValues:
         cells = snap.actions(uav_id)

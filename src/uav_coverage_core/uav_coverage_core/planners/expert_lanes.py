@@ -294,3 +294,29 @@ def make_plan(uncovered: np.ndarray, pos: list[Cell], radii: list[int], allowed:
         if best is None or steps < best_steps:
             best, best_steps = plan, steps
     return best
+
+
+def swept_by_routes(tracks, shape: tuple[int, int]) -> np.ndarray:
+    """``(H, W)`` bool: the cells in a footprint of the next 400 waypoints of any track's
+    route (the expert's ``_Track``: ``route``, ``ptr``, ``radius``, ``area``), by one
+    difference table of all the boxes; a track with a region's area left is skipped (its area
+    counts instead, ``ExpertPlanner._prepare``)."""
+    h, w = shape
+    plus, minus = [], []
+    for tr in tracks:
+        ahead = tr.route[tr.ptr:tr.ptr + 400]
+        if not ahead or (tr.area is not None and tr.area.any()):
+            continue
+        xy = np.asarray(ahead, dtype=np.int64)
+        r = tr.radius
+        x0, x1 = np.clip(xy[:, 0] - r, 0, w), np.clip(xy[:, 0] + r + 1, 0, w)
+        y0, y1 = np.clip(xy[:, 1] - r, 0, h), np.clip(xy[:, 1] + r + 1, 0, h)
+        plus += (y0 * (w + 1) + x0, y1 * (w + 1) + x1)
+        minus += (y0 * (w + 1) + x1, y1 * (w + 1) + x0)
+    if not plus:
+        return np.zeros(shape, dtype=bool)
+    size = (h + 1) * (w + 1)
+    diff = (np.bincount(np.concatenate(plus), minlength=size)
+            - np.bincount(np.concatenate(minus), minlength=size))
+    diff = diff.astype(np.int32).reshape(h + 1, w + 1)
+    return np.cumsum(np.cumsum(diff, axis=0), axis=1)[:h, :w] > 0

@@ -18,7 +18,7 @@ from typing import Optional
 import numpy as np
 
 from ..world.grid import Cell
-from ..world.reach import MoveGraph, StepField
+from ..world.reach import MoveGraph, StepField, field_to, move_graph
 from .sweep_regions import bisect_share, sweep_rate
 
 FAR = 1e9     # [steps] the arrival time of a cell a UAV cannot reach
@@ -28,10 +28,8 @@ def arrival_steps(free: np.ndarray, pos: list[Cell], radii: list[int]) -> np.nda
     """``(N, H, W)`` float: the steps from each UAV to every cell over its move graph,
     ``FAR`` where it cannot go."""
     out = np.full((len(pos),) + free.shape, FAR)
-    graphs: dict[int, MoveGraph] = {}
     for k, (p, r) in enumerate(zip(pos, radii)):
-        g = graphs.get(r) or graphs.setdefault(r, MoveGraph(free, r))
-        steps = StepField(g, g.cells_bits([p])).array()
+        steps = field_to(move_graph(free, int(r)), p).array()   # the field kept for the next plan
         out[k][steps >= 0] = steps[steps >= 0]
     return out
 

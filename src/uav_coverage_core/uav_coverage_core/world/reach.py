@@ -20,6 +20,7 @@ question costs.
 """
 from __future__ import annotations
 
+from collections import OrderedDict
 from typing import Iterable, Optional, Sequence
 
 import numpy as np
@@ -139,6 +140,27 @@ def _graph_entry(free: np.ndarray, radius: int) -> list:
     return entry
 
 
+_TO_FIELDS: "OrderedDict[tuple, tuple]" = OrderedDict()   # (id(graph), cell) -> (graph, StepField)
+TO_FIELDS_MAX = 1024     # the fields to one cell kept, least recently asked dropped first
+
+
+def field_to(graph: MoveGraph, cell: Cell) -> StepField:
+    """The steps from every free cell to ``cell`` on ``graph``, kept for the next caller (it
+    depends on the free cells alone, not on coverage: a UAV nearing its waypoint asks for the
+    same field step after step, and every rollout of a decision asks for the same ones). Grown
+    only as far as asked (``StepField``); the last ``TO_FIELDS_MAX`` kept."""
+    key = (id(graph), tuple(cell))
+    entry = _TO_FIELDS.get(key)
+    if entry is not None and entry[0] is graph:
+        _TO_FIELDS.move_to_end(key)
+        return entry[1]
+    f = StepField(graph, graph.cells_bits([cell]))
+    _TO_FIELDS[key] = (graph, f)
+    if len(_TO_FIELDS) > TO_FIELDS_MAX:
+        _TO_FIELDS.popitem(last=False)
+    return f
+
+
 class StepField:
     """Steps [moves] from each free cell to the nearest cell of ``seeds`` for a UAV of the
     graph's radius (0 on a seed; ``UNREACHABLE`` where no path reaches one, and on
@@ -151,6 +173,7 @@ class StepField:
         self._seen = frontier
         self._frontier = frontier
         self.done = not frontier
+        self._array: Optional[np.ndarray] = None     # ``array``'s answer, once asked
 
     def _grow(self) -> bool:
         """One more level; False once the search is exhausted."""
@@ -166,52 +189,51 @@ class StepField:
         return True
 
     def at(self, cells: Sequence[Cell]) -> np.ndarray:
-        """``(K,)`` int64 steps of each cell (``UNREACHABLE`` where none)."""
+        """``(K,)`` int64 steps of each cell (``UNREACHABLE`` where none). The cells asked
+        are found level by level in the grid's bits, then read in a window from the lowest of
+        them up (a UAV's candidates lie within a few rows: small-integer tests)."""
         g = self.graph
-        out = np.full(len(cells), UNREACHABLE, dtype=np.int64)
-        want: dict[int, list[int]] = {}
-        rows: dict[int, int] = {}        # y -> the x bits asked for (small integers)
+        out = [UNREACHABLE] * len(cells)
+        if not cells:
+            return np.asarray(out, dtype=np.int64)
         stride = g.stride
-        for k, c in enumerate(cells):
-            x, y = c[0], c[1]
-            want.setdefault(y * stride + x, []).append(k)
-            rows[y] = rows.get(y, 0) | (1 << x)
-        left = 0
-        for y, xs in rows.items():       # one shift of the grid's width per row, not per cell
-            left |= xs << (y * stride)
-        left &= g.free
+        pos = [c[1] * stride + c[0] for c in cells]
+        base = min(pos)
+        rel = [p - base for p in pos]
+        want = 0
+        for b in rel:
+            want |= 1 << b
+        left = (want << base) & g.free
+        levels = self.levels
         level = 0
         while left:
-            if level >= len(self.levels) and not self._grow():
+            if level >= len(levels) and not self._grow():
                 break
-            hit = self.levels[level] & left
-            while hit:
-                low = hit & -hit
-                for k in want[low.bit_length() - 1]:
-                    out[k] = level
-                hit ^= low
-                left ^= low
+            hit = levels[level] & left
+            if hit:
+                left ^= hit
+                hit >>= base
+                for k, b in enumerate(rel):
+                    if hit >> b & 1:
+                        out[k] = level
             level += 1
-        return out
+        return np.asarray(out, dtype=np.int64)
 
     def array(self) -> np.ndarray:
-        """``(H, W)`` int32 steps of every cell (searches the whole field)."""
-        while self._grow():
-            pass
-        g = self.graph
-        out = np.full((g.height, g.width), UNREACHABLE, dtype=np.int32)
-        if not self.levels:
-            return out
-        size = (g.nbits + 7) // 8
-        raw = b"".join(bits.to_bytes(size, "little") for bits in self.levels)
-        stack = np.unpackbits(np.frombuffer(raw, dtype=np.uint8).reshape(len(self.levels), size),
-                              axis=1, bitorder="little", count=g.nbits)
-        # the levels are disjoint: a cell's step is the index of the one row that holds it
-        steps = np.arange(len(self.levels), dtype=np.int32) @ stack.astype(np.int32)
-        hit = stack.any(axis=0)
-        flat = np.where(hit, steps, UNREACHABLE).astype(np.int32)
-        out[:] = flat.reshape(g.height, g.stride)[:, :g.width]
-        return out
+        """``(H, W)`` int32 steps of every cell (searches the whole field); a new array each
+        call, from one kept after the first (a field shared by ``field_to``)."""
+        if self._array is None:
+            while self._grow():
+                pass
+            g = self.graph
+            flat = np.full(g.nbits, UNREACHABLE, dtype=np.int32)
+            size = (g.nbits + 7) // 8
+            for step, bits in enumerate(self.levels):   # the levels are disjoint
+                hit = np.unpackbits(np.frombuffer(bits.to_bytes(size, "little"), dtype=np.uint8),
+                                    bitorder="little", count=g.nbits).view(bool)
+                flat[hit] = step
+            self._array = flat.reshape(g.height, g.stride)[:, :g.width].copy()
+        return self._array.copy()
 
 
 def cover_field(free: np.ndarray, todo: np.ndarray, radius: int,

@@ -89,13 +89,22 @@ def separation_blocked(cell: Cell, candidates: Iterable[Cell], others: Iterable[
     """The candidates of a UAV at ``cell`` (moving at most ``reach`` cells) whose move would
     conflict with one of ``others`` (``(start, target)`` of the UAVs it would be blamed
     against: the earlier UAVs' claims, the undecided UAVs staying)."""
-    def box_gap(b0, b1):          # Chebyshev gap [cells] from ``cell`` to the box of b0 -> b1
-        dx = max(min(b0[0], b1[0]) - cell[0], cell[0] - max(b0[0], b1[0]), 0)
-        dy = max(min(b0[1], b1[1]) - cell[1], cell[1] - max(b0[1], b1[1]), 0)
-        return max(dx, dy)
-
-    near = [(b0, b1) for b0, b1 in others if box_gap(b0, b1) < reach + max(min_sep, 1.0)]
+    near = near_moves(cell, others, reach, min_sep)
     if not near:
         return set()
     return {c for c in candidates if c != cell
             and any(conflict(cell, c, b0, b1, min_sep) for b0, b1 in near)}
+
+
+def near_moves(cell: Cell, others: Iterable[tuple[Cell, Cell]], reach: int,
+               min_sep: float) -> list[tuple[Cell, Cell]]:
+    """Those of ``others`` that a move of at most ``reach`` cells from ``cell`` could
+    conflict with: the Chebyshev gap from ``cell`` to the box of their move is below
+    ``reach + max(min_sep, 1)`` (the gap is below a positive limit when, on each axis, one
+    end of the box lies within the limit on each side)."""
+    limit = reach + max(min_sep, 1.0)
+    cx, cy = cell
+    lo_x, hi_x, lo_y, hi_y = cx - limit, cx + limit, cy - limit, cy + limit
+    return [(b0, b1) for b0, b1 in others
+            if (b0[0] < hi_x or b1[0] < hi_x) and (b0[0] > lo_x or b1[0] > lo_x)
+            and (b0[1] < hi_y or b1[1] < hi_y) and (b0[1] > lo_y or b1[1] > lo_y)]

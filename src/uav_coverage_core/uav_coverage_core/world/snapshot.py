@@ -10,7 +10,7 @@ from functools import cached_property
 import numpy as np
 
 from .grid import Cell, candidate_cells, footprint_slices
-from .reach import MoveGraph, StepField, components, cover_field, move_graph
+from .reach import MoveGraph, StepField, components, cover_field, field_to, move_graph
 from .separation import DEFAULT_MIN_SEPARATION
 
 
@@ -99,11 +99,11 @@ class Snapshot:
         return components(self.free, radius)
 
     def steps_to(self, radius: int, cell: Cell) -> StepField:
-        """Steps [moves] from each free cell to ``cell`` for a UAV of ``radius``, lazy."""
+        """Steps [moves] from each free cell to ``cell`` for a UAV of ``radius``, lazy (shared:
+        ``reach.field_to``; read it, do not change it)."""
         key = ("to", radius, tuple(cell))
         if key not in self._reach:
-            g = self.move_graph(radius)
-            self._reach[key] = StepField(g, g.cells_bits([cell]))
+            self._reach[key] = field_to(self.move_graph(radius), cell)
         return self._reach[key]
 
     def cover_steps(self, radius: int) -> StepField:
