@@ -88,3 +88,17 @@ def test_fields_to_a_cell_are_shared_per_graph_and_dropped_oldest_first(monkeypa
     assert reach.field_to(g, cells[0]) is kept[0]            # asked again: the newest now
     reach.field_to(g, cells[3])                              # the fourth drops the oldest (1)
     assert reach.field_to(g, cells[0]) is kept[0] and reach.field_to(g, cells[1]) is not kept[1]
+
+
+def test_fields_to_a_cell_are_dropped_oldest_first_past_their_byte_budget(monkeypatch):
+    from uav_coverage_core.world import reach
+
+    free = np.ones((30, 30), dtype=bool)
+    g = MoveGraph(free, 1)
+    monkeypatch.setattr(reach, "TO_FIELDS_CHECK", 1)
+    reach._TO_FIELDS.clear()
+    first = reach.field_to(g, (0, 0))
+    first.array()                                     # searched whole: 30 levels and an array
+    monkeypatch.setattr(reach, "TO_FIELDS_BYTES", first.nbytes() + 10)
+    second = reach.field_to(g, (5, 5))                # over budget: the oldest goes
+    assert reach.field_to(g, (5, 5)) is second and reach.field_to(g, (0, 0)) is not first

@@ -142,13 +142,19 @@ def _graph_entry(free: np.ndarray, radius: int) -> list:
 
 _TO_FIELDS: "OrderedDict[tuple, tuple]" = OrderedDict()   # (id(graph), cell) -> (graph, StepField)
 TO_FIELDS_MAX = 1024     # the fields to one cell kept, least recently asked dropped first
+TO_FIELDS_BYTES = 64 << 20   # [bytes] and their levels and arrays at most about this much,
+                             # checked every TO_FIELDS_CHECK new fields (they grow after)
+TO_FIELDS_CHECK = 32
+_to_added = 0
 
 
 def field_to(graph: MoveGraph, cell: Cell) -> StepField:
     """The steps from every free cell to ``cell`` on ``graph``, kept for the next caller (it
     depends on the free cells alone, not on coverage: a UAV nearing its waypoint asks for the
     same field step after step, and every rollout of a decision asks for the same ones). Grown
-    only as far as asked (``StepField``); the last ``TO_FIELDS_MAX`` kept."""
+    only as far as asked (``StepField``); the last ``TO_FIELDS_MAX`` kept, fewer where their
+    levels pass ``TO_FIELDS_BYTES`` (a large map whose fields are searched whole)."""
+    global _to_added
     key = (id(graph), tuple(cell))
     entry = _TO_FIELDS.get(key)
     if entry is not None and entry[0] is graph:
@@ -158,6 +164,15 @@ def field_to(graph: MoveGraph, cell: Cell) -> StepField:
     _TO_FIELDS[key] = (graph, f)
     if len(_TO_FIELDS) > TO_FIELDS_MAX:
         _TO_FIELDS.popitem(last=False)
+    _to_added += 1
+    if _to_added % TO_FIELDS_CHECK == 0:
+        sizes = [e[1].nbytes() for e in _TO_FIELDS.values()]
+        total = sum(sizes)
+        for size in sizes:
+            if total <= TO_FIELDS_BYTES or len(_TO_FIELDS) <= 1:
+                break
+            _TO_FIELDS.popitem(last=False)
+            total -= size
     return f
 
 
@@ -174,6 +189,12 @@ class StepField:
         self._frontier = frontier
         self.done = not frontier
         self._array: Optional[np.ndarray] = None     # ``array``'s answer, once asked
+
+    def nbytes(self) -> int:
+        """About the bytes the field holds: its levels' bits and ``array``'s answer."""
+        g = self.graph
+        return (len(self.levels) * ((g.nbits + 7) // 8)
+                + (0 if self._array is None else self._array.nbytes))
 
     def _grow(self) -> bool:
         """One more level; False once the search is exhausted."""
