@@ -50,7 +50,9 @@ def server(request):
 
 def test_request_carries_prompt_schema_and_key(server):
     p = prompt()
-    out = backend(server).complete(p)
+    # the first request of the file pays the SDK's first-call set-up: a timeout of 5 s, so a
+    # slow machine does not turn it into a retry (the timeouts have their own tests below)
+    out = backend(server, timeout_s=5.0).complete(p)
     req = server.requests[0]
     body = req["body"]
     if server.api == "gemini":
