@@ -37,14 +37,26 @@ import numpy as np
 from ..world.snapshot import Snapshot
 from .expert import ExpertPlanner
 
+# the plans a tracker can keep (a model names its own: ``planners.student.plan_kind``):
+#   auto   the detour rule picks lanes or regions (the students up to 2026-12-24 were trained
+#          on it; a node makes it in milliseconds)
+#   flown  the expert's own choice: each kind of ``expert.FLOWN_KINDS`` flown whole from the
+#          snapshot, the fastest kept (what the expert teacher flies; a plan then costs a few
+#          headless flights: tens of milliseconds on Table II grids, seconds on 161 x 63)
+TRACKER_KINDS = ("auto", "flown")
+DEFAULT_TRACKER_KIND = "auto"
+
 
 class PlanTracker:
-    """The lane plan across one mission; ``costs`` per decision (see the module docstring)."""
+    """The lane plan across one mission; ``costs`` per decision (see the module docstring).
+    ``plan_kind``: which plan (``TRACKER_KINDS``); a student reads the one it was trained on."""
 
-    def __init__(self):
-        # the plan the shipped students were trained on (the detour rule): a node makes it in
-        # milliseconds, and their plan_steps feature is its J
-        self._expert = ExpertPlanner(track_advice=False, plan_kind="auto")
+    def __init__(self, plan_kind: str = DEFAULT_TRACKER_KIND):
+        if plan_kind not in TRACKER_KINDS:
+            raise ValueError(f"plan_kind must be one of {', '.join(TRACKER_KINDS)}, got "
+                             f"{plan_kind!r}")
+        self.plan_kind = plan_kind
+        self._expert = ExpertPlanner(track_advice=False, plan_kind=plan_kind)
 
     def reset(self) -> None:
         """Forget the plan (a new mission)."""

@@ -36,7 +36,7 @@ from ..world.grid import Cell
 from ..world.snapshot import Snapshot
 from ..swarm_rules import MODEL_ENV, choose_model  # noqa: F401 - MODEL_ENV: its importers
 from .base import ActionValues, Planner
-from .plan_tracker import PlanTracker
+from .plan_tracker import DEFAULT_TRACKER_KIND, TRACKER_KINDS, PlanTracker
 
 
 class StudentModelError(RuntimeError):
@@ -116,6 +116,22 @@ def plan_used(metadata: Mapping[str, str]) -> bool:
     return "plan_steps" not in (cfg.get("dropped_actions") or ())
 
 
+def plan_kind(metadata: Mapping[str, str]) -> str:
+    """The onboard lane plan a model of this metadata was trained on (``model_config``'s
+    ``plan_kind``; ``plan_tracker.TRACKER_KINDS``): ``auto`` where it names none (the models
+    exported before it was recorded). ValueError for a kind this code does not know."""
+    try:
+        cfg = json.loads(metadata.get(META_MODEL_CONFIG, "{}"))
+    except ValueError:
+        cfg = {}
+    kind = cfg.get("plan_kind", DEFAULT_TRACKER_KIND) if isinstance(cfg, dict) else \
+        DEFAULT_TRACKER_KIND
+    if kind not in TRACKER_KINDS:
+        raise ValueError(f"its model_config names the lane plan {kind!r}; this code keeps "
+                         f"{', '.join(TRACKER_KINDS)}")
+    return kind
+
+
 def _file_key(path: Path) -> tuple[int, int, int]:
     st = path.stat()
     return (st.st_mtime_ns, st.st_size, st.st_ino)
@@ -145,7 +161,7 @@ class StudentPlanner(Planner):
         self.uses_plan = plan_used(self.metadata)
         _release_freed_memory()
         self._ahead: Optional[tuple] = None   # (snap, uav, model key, Ahead, pooled): prepare
-        self.plan = PlanTracker()
+        self.plan = PlanTracker(plan_kind(self.metadata))
 
     def reset(self, seed: int = 0) -> None:
         self.plan.reset()
@@ -198,6 +214,11 @@ class StudentPlanner(Planner):
             raise StudentModelError(
                 f"student model {path} has inputs {names_in} and outputs {names_out}; "
                 f"expected inputs {INPUT_NAMES} and output {OUTPUT_NAMES[0]!r}")
+        try:
+            plan_kind(meta)
+        except ValueError as e:
+            raise StudentModelError(f"student model {path}: {e}: re-export it with this "
+                                    "code's `uav-coverage export`") from None
         problem = shape_problem(session)
         if problem:
             raise StudentModelError(f"student model {path} does not fit this encoder: {problem}; "
@@ -257,6 +278,8 @@ class StudentPlanner(Planner):
         try:
             self._session, self.metadata, self._key, self._parts = self._load()
             self.uses_plan = plan_used(self.metadata)
+            if plan_kind(self.metadata) != self.plan.plan_kind:
+                self.plan = PlanTracker(plan_kind(self.metadata))   # another plan: made anew
             _release_freed_memory()
         except StudentModelError as e:
             self._key = key            # retry only when the file changes again

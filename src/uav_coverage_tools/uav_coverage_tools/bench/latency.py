@@ -155,7 +155,9 @@ def _whole_decision(planner, grid: int, agents: int, runs: int, warmup: int) -> 
     after_ms = _median_ms(lambda: planner.score(box["later"], uav, later_claimed), runs,
                           warmup, prepared_planner)
     # a fresh lane plan: once per mission and per replan (a join, a failure, ...)
-    plan_ms = _median_ms(lambda: PlanTracker().costs(snap, uav), max(runs // 20, 3), 1)
+    kind = kept.plan_kind                     # the model's own lane plan
+    plan_ms = _median_ms(lambda: PlanTracker(kind).costs(dataclasses.replace(snap), uav),
+                         max(runs // 20, 3), 1)
     return {"encode_ms": round(encode_ms, 4), "plan_update_ms": round(plan_update_ms, 4),
             "plan_ms": round(plan_ms, 4), "decision_ms": round(decision_ms, 4),
             "prepare_ms": round(prepare_ms, 4), "after_prepare_ms": round(after_ms, 4),

@@ -15,6 +15,7 @@ from dataclasses import MISSING, asdict, dataclass, fields
 from typing import Optional
 
 from uav_coverage_core.features.encoder import FEATURE_SETS
+from uav_coverage_core.planners.plan_tracker import TRACKER_KINDS
 from uav_coverage_core.scenario.generator import TABLE2_SIDES, TABLE2_UAVS
 
 RUN_FILES = {"args": "args.json", "log": "log.csv", "metrics": "metrics.json",
@@ -111,6 +112,11 @@ class TrainArgs:
     """the action features the network sees: full (every one) or paper (no plan_steps and no
     compactness, the two this project added: a student that needs no lane plan, what an LLM
     teacher can teach; features/encoder.py FEATURE_SETS)"""
+    plan_kind: str = "auto"
+    """the onboard lane plan the plan_steps feature is computed against, in training and on
+    the drone (the model carries it): auto (the detour rule picks lanes or regions; the
+    shipped student's) or flown (the expert teacher's own choice: each kind of plan flown
+    whole from the state, the fastest kept; a plan then costs a few headless flights)"""
 
     def __post_init__(self):
         self.dagger_sides = tuple(int(s) for s in self.dagger_sides)
@@ -151,6 +157,9 @@ class TrainArgs:
         if self.features not in FEATURE_SETS:
             raise ValueError(f"features must be one of {', '.join(FEATURE_SETS)}, got "
                              f"{self.features!r}")
+        if self.plan_kind not in TRACKER_KINDS:
+            raise ValueError(f"plan_kind must be one of {', '.join(TRACKER_KINDS)}, got "
+                             f"{self.plan_kind!r}")
         if self.exclude_uavs and self.exclude_uavs[0] < 1:
             raise ValueError(f"exclude_uavs must be team sizes >= 1, got {self.exclude_uavs}")
         lo, hi = TABLE2_UAVS

@@ -51,7 +51,7 @@ class TorchStudentPlanner(Planner):
     def __init__(self, model: StudentNet, device: str = "cpu"):
         self.model = model.eval()
         self.device = device
-        self.plan = PlanTracker()
+        self.plan = PlanTracker(model.config.plan_kind)
         self.uses_plan = "plan_steps" not in model.config.dropped_actions
 
     def reset(self, seed: int = 0) -> None:
@@ -205,7 +205,8 @@ def load_round(run: str | Path, k: int, args: TrainArgs) -> list[ds.EncodedEpiso
     if not (folder / ROUND_FILE).is_file():
         raise FileNotFoundError(f"DAgger round {k} of {run} is not complete ({folder / ROUND_FILE}"
                                 " missing)")
-    eps = ds.load_episodes(folder, folder / ds.DEFAULT_CACHE, progress=False)
+    eps = ds.load_episodes(folder, folder / ds.DEFAULT_CACHE, progress=False,
+                           plan_kind=args.plan_kind)
     for e in eps:
         e.episode_id = f"{DAGGER_DIR}/{folder.name}/{e.episode_id}"
     return eps

@@ -13,9 +13,10 @@ encoder's candidate order (the rows of an episode are encoded in order, with one
   counted (``candidates_differ``), as are rows with scores outside [0, 100] or not finite
   (``bad_scores``) and rows whose UAV has no candidate (``no_candidates``).
 
-Each episode is cached as one ``.npz`` (``cache_path``: ``CACHE/v<feature version>/<episode
-id, "/" -> "__">.npz``; CACHE defaults to ``DATA/.feature_cache``), keyed by the bag files'
-names, sizes and mtimes, the feature version and this layout's version, so a rerun skips the
+Each episode is cached as one ``.npz`` (``cache_path``: ``CACHE/v<feature version>[-<plan
+kind>]/<episode id, "/" -> "__">.npz``; CACHE defaults to ``DATA/.feature_cache``), keyed by
+the bag files' names, sizes and mtimes, the feature version, the lane plan's kind
+(``PlanTracker``: ``-flown`` beside the default) and this layout's version, so a rerun skips the
 bag reading and encoding. The spatial maps are binary and stored bit-packed.
 The split is by episode (no episode's rows in two splits), seeded.
 """
@@ -38,7 +39,7 @@ from uav_coverage_core.features.batch import Batch, collate
 from uav_coverage_core.features.encoder import FEATURE_VERSION, Features, encode
 from uav_coverage_core.features.onnx_io import ACTION_FEATURES, AGENT_FEATURES, SPATIAL_CHANNELS
 from uav_coverage_core.planners.base import ActionValues
-from uav_coverage_core.planners.plan_tracker import PlanTracker
+from uav_coverage_core.planners.plan_tracker import DEFAULT_TRACKER_KIND, PlanTracker
 from uav_coverage_core.world.grid import Cell
 # re-exported: training, DAgger and the tests find episodes through this module
 from .episodes import (RUN_BAG, RUN_TEACHER_BAGS, episode_id, find_episodes,  # noqa: F401
@@ -151,15 +152,17 @@ _LAYOUT = {"agents": ((AGENT_FEATURES,), np.float32, "cat"),
            "uav_id": ((), np.int64, "stack"), "source": ((), np.int64, "stack")}
 
 
-def encode_rows(episode_id: str, rows: Iterable, meta: Optional[dict] = None) -> EncodedEpisode:
+def encode_rows(episode_id: str, rows: Iterable, meta: Optional[dict] = None,
+                plan_kind: str = DEFAULT_TRACKER_KIND) -> EncodedEpisode:
     """Encode decision rows ``(snapshot, uav_id, claimed, values, chosen)`` (``DecisionRow``s)
-    of one episode; rows that cannot be used are dropped and counted in ``meta["dropped"]``."""
+    of one episode; rows that cannot be used are dropped and counted in ``meta["dropped"]``.
+    ``plan_kind``: the lane plan ``plan_steps`` is computed against (``PlanTracker``)."""
     drops = Counter({k: 0 for k in DROP_REASONS})
     cols: dict[str, list] = {k: [] for k in ("spatial", *_LAYOUT)}
     n_off, k_off = [0], [0]
     sources: dict[str, int] = {}
     grid = width = height = None
-    plan = PlanTracker()          # replays the mission's lane plan, step by step, in order
+    plan = PlanTracker(plan_kind)   # replays the mission's lane plan, step by step, in order
     for snap, uav_id, claimed, values, _chosen in rows:
         try:
             f = encode(snap, uav_id, claimed, plan.costs(snap, uav_id))
@@ -203,7 +206,8 @@ def encode_rows(episode_id: str, rows: Iterable, meta: Optional[dict] = None) ->
                          np.zeros((0, (SPATIAL_CHANNELS * g * g + 7) // 8), dtype=np.uint8))
     meta = dict(meta or {})
     meta.update({"dropped": dict(drops), "width": width, "height": height,
-                 "feature_version": FEATURE_VERSION, "cache_version": CACHE_VERSION})
+                 "feature_version": FEATURE_VERSION, "cache_version": CACHE_VERSION,
+                 "plan_kind": plan_kind})
     return EncodedEpisode(episode_id=episode_id, grid=g, agent_off=np.asarray(n_off, np.int64),
                           action_off=np.asarray(k_off, np.int64), sources=tuple(sources),
                           meta=meta, **arrays)
@@ -220,8 +224,9 @@ def fingerprint(path: Path) -> str:
     return h.hexdigest()[:20]
 
 
-def encode_bag_episode(root: Path, path: Path) -> EncodedEpisode:
-    """Read one episode's bag(s) and encode its rows."""
+def encode_bag_episode(root: Path, path: Path,
+                       plan_kind: str = DEFAULT_TRACKER_KIND) -> EncodedEpisode:
+    """Read one episode's bag(s) and encode its rows (``plan_steps`` against ``plan_kind``)."""
     from uav_coverage_core.bags.reader import iter_decisions, read_mission
 
     source = mission_source(path)
@@ -235,18 +240,23 @@ def encode_bag_episode(root: Path, path: Path) -> EncodedEpisode:
             "fingerprint": fingerprint(path),
             "recovered": record.recovered, "teacher": custom.get("teacher"),
             "kind": custom.get("kind", "teacher"), "steps": len(record.steps)}
-    return encode_rows(episode_id(root, path), iter_decisions(record), meta)
+    return encode_rows(episode_id(root, path), iter_decisions(record), meta, plan_kind)
 
 
-def cache_path(cache_dir: Path, ep_id: str) -> Path:
+def cache_path(cache_dir: Path, ep_id: str, plan_kind: str = DEFAULT_TRACKER_KIND) -> Path:
+    """``CACHE/v<feature version>/<id>.npz``; ``v<version>-<kind>/`` for a lane plan other
+    than the default."""
     safe = ep_id.replace("/", "__").replace("\\", "__")
-    return cache_dir / f"v{FEATURE_VERSION}" / f"{safe}.npz"
+    folder = f"v{FEATURE_VERSION}" + ("" if plan_kind == DEFAULT_TRACKER_KIND else f"-{plan_kind}")
+    return cache_dir / folder / f"{safe}.npz"
 
 
 def load_episodes(root: str | Path, cache_dir: Optional[str | Path] = None,
-                  progress: bool = False) -> list[EncodedEpisode]:
+                  progress: bool = False,
+                  plan_kind: str = DEFAULT_TRACKER_KIND) -> list[EncodedEpisode]:
     """Every episode under ``root``, encoded (from the cache where it is current). Episodes
-    without a usable row are kept (they count in the summary) but add nothing."""
+    without a usable row are kept (they count in the summary) but add nothing. ``plan_kind``:
+    the lane plan ``plan_steps`` is computed against (each kind has its own cache)."""
     root = Path(root)
     if not root.exists():
         raise FileNotFoundError(f"training data folder {root} does not exist (--data)")
@@ -263,17 +273,18 @@ def load_episodes(root: str | Path, cache_dir: Optional[str | Path] = None,
     out, writable = [], True
     for path in bar:
         ep_id = episode_id(root, path)
-        cp = cache_path(cache, ep_id)
+        cp = cache_path(cache, ep_id, plan_kind)
         ep = None
         if cp.is_file():
             try:
                 ep = EncodedEpisode.load(cp)
-                if ep.meta.get("fingerprint") != fingerprint(path):
+                if (ep.meta.get("fingerprint") != fingerprint(path)
+                        or ep.meta.get("plan_kind", DEFAULT_TRACKER_KIND) != plan_kind):
                     ep = None
             except (OSError, ValueError, KeyError):
                 ep = None           # a stale or broken cache file is rebuilt
         if ep is None:
-            ep = encode_bag_episode(root, path)
+            ep = encode_bag_episode(root, path, plan_kind)
             if writable:
                 try:
                     ep.save(cp)

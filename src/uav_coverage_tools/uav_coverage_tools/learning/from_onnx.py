@@ -71,15 +71,19 @@ SPATIAL_ENCODER = ("cnn.", "spatial_proj.")   # what other conv widths leave fre
 @torch.no_grad()
 def load_onnx_student(path: str | Path, calibration: Iterable[dict[str, torch.Tensor]],
                       cnn_channels: Optional[tuple[int, ...]] = None,
-                      dropped_actions: Optional[tuple[str, ...]] = None) -> StudentNet:
+                      dropped_actions: Optional[tuple[str, ...]] = None,
+                      plan_kind: Optional[str] = None) -> StudentNet:
     """A ``StudentNet`` with the weights of the exported ``path``; ``calibration`` yields input
     dicts (``batch_tensors``) over which the folded BatchNorms are made the identity.
     ``cnn_channels`` other than the file's: that network, its spatial encoder (the conv
     blocks and their projection) freshly initialised, every other weight from the file.
-    ``dropped_actions`` (not None): the network's (``ModelConfig``) instead of the file's."""
+    ``dropped_actions``, ``plan_kind`` (not None): the network's (``ModelConfig``) instead of
+    the file's."""
     cfg, tensors, folded = onnx_state(path)
     if dropped_actions is not None:
         cfg = ModelConfig.from_dict({**cfg.to_dict(), "dropped_actions": tuple(dropped_actions)})
+    if plan_kind is not None:
+        cfg = ModelConfig.from_dict({**cfg.to_dict(), "plan_kind": plan_kind})
     fresh = cnn_channels is not None and tuple(cnn_channels) != cfg.cnn_channels
     if fresh:
         cfg = ModelConfig.from_dict({**cfg.to_dict(), "cnn_channels": tuple(cnn_channels)})
@@ -138,7 +142,8 @@ def load_onnx_student(path: str | Path, calibration: Iterable[dict[str, torch.Te
 
 def initial_model(path: str | Path, samples, batch_size: int = 32, batches: int = 8,
                   cnn_channels: Optional[tuple[int, ...]] = None,
-                  dropped_actions: Optional[tuple[str, ...]] = None) -> tuple[StudentNet, bool]:
+                  dropped_actions: Optional[tuple[str, ...]] = None,
+                  plan_kind: Optional[str] = None) -> tuple[StudentNet, bool]:
     """``load_onnx_student`` calibrated on the first ``batches`` batches of ``samples`` (a
     ``dataset.SampleSet``), in training mode, and whether its spatial encoder came from the
     file too (False: ``cnn_channels`` differ, it starts fresh); ValueError naming the file if
@@ -156,7 +161,7 @@ def initial_model(path: str | Path, samples, batch_size: int = 32, batches: int 
         if len(cal) >= batches:
             break
     try:
-        net = load_onnx_student(path, cal, cnn_channels, dropped_actions)
+        net = load_onnx_student(path, cal, cnn_channels, dropped_actions, plan_kind)
     except Exception as e:  # onnx raises several types for a bad file
         raise ValueError(f"--init-onnx {path}: cannot take its weights ({e})") from e
     return net.train(), not net.spatial_encoder_fresh

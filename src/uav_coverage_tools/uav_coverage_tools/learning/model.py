@@ -27,6 +27,8 @@ from uav_coverage_core.features.batch import Batch
 from uav_coverage_core.features.encoder import ACTION_NAMES
 from uav_coverage_core.features.onnx_io import (ACTION_FEATURES, AGENT_FEATURES, GLOBAL_FEATURES, INPUT_NAMES,
                                 MASKED_Q, SPATIAL_CHANNELS)
+from uav_coverage_core.planners.plan_tracker import DEFAULT_TRACKER_KIND, TRACKER_KINDS
+
 from .gatv2 import DenseGATv2
 
 
@@ -44,6 +46,9 @@ class ModelConfig:
     dropped_actions: action features (``encoder.ACTION_NAMES``) the network never sees: they
         are zeroed at its input, inside the exported graph too (``train --features paper``:
         ``encoder.FEATURE_SETS``); a runtime need not compute them.
+    plan_kind: the onboard lane plan its ``plan_steps`` were computed against
+        (``plan_tracker.TRACKER_KINDS``); exported with the model, so the drone keeps the
+        same one (``planners.student.plan_kind``).
     """
 
     d: int = 64
@@ -53,8 +58,12 @@ class ModelConfig:
     head_hidden: tuple[int, int, int] = (128, 64, 32)
     dropout: float = 0.1
     dropped_actions: tuple[str, ...] = ()
+    plan_kind: str = DEFAULT_TRACKER_KIND
 
     def __post_init__(self):
+        if self.plan_kind not in TRACKER_KINDS:
+            raise ValueError(f"plan_kind must be one of {', '.join(TRACKER_KINDS)}, got "
+                             f"{self.plan_kind!r}")
         unknown = sorted(set(self.dropped_actions) - set(ACTION_NAMES))
         if unknown:
             raise ValueError(f"dropped_actions {unknown} are not action features; choose from "

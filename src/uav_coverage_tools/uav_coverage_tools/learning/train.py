@@ -232,7 +232,8 @@ def train(args: TrainArgs, resume: bool = False,
         raise FileExistsError(f"{run} holds a run already ({last}): pass --resume to continue "
                               "it, or give a new --out")
     seed_everything(args)
-    loaded = ds.load_episodes(args.data, args.cache_dir or None, progress=args.progress)
+    loaded = ds.load_episodes(args.data, args.cache_dir or None, progress=args.progress,
+                              plan_kind=args.plan_kind)
     base, excluded = drop_excluded(loaded, args.exclude_uavs)     # before the split
     if args.exclude_uavs:
         log(f"left out {excluded['episodes']} of {len(loaded)} episodes ({excluded['rows']} "
@@ -259,13 +260,15 @@ def train(args: TrainArgs, resume: bool = False,
 
         model, took_cnn = initial_model(args.init_onnx, ds.SampleSet(parts["train"]),
                                         args.batch_size, cnn_channels=args.cnn_channels,
-                                        dropped_actions=FEATURE_SETS[args.features])
+                                        dropped_actions=FEATURE_SETS[args.features],
+                                        plan_kind=args.plan_kind)
         log(f"started from the weights of {args.init_onnx}"
             + ("" if took_cnn else f" but its spatial encoder (widths {args.cnn_channels}: "
                "fresh)"))
     else:
         model = StudentNet(ModelConfig(cnn_channels=args.cnn_channels,
-                                       dropped_actions=FEATURE_SETS[args.features]))
+                                       dropped_actions=FEATURE_SETS[args.features],
+                                       plan_kind=args.plan_kind))
     model = model.to(args.device)
     cfg = LossConfig(lambda_mse=args.lambda_mse, lambda_rank=args.lambda_rank,
                      lambda_stay=args.lambda_stay)
