@@ -22,8 +22,8 @@ from uav_coverage_core.scenario.generator import family_scenario
 from uav_coverage_core.world.world import World
 from uav_coverage_tools.learning import dataset as ds
 from uav_coverage_tools.learning.config import TrainArgs
-from uav_coverage_tools.learning.export import set_metadata
-from uav_coverage_tools.learning.model import ModelConfig
+from uav_coverage_tools.learning.export import export_onnx, read_metadata, set_metadata
+from uav_coverage_tools.learning.model import ModelConfig, StudentNet
 from uav_coverage_tools.runner.collect import CollectConfig, collect
 
 
@@ -67,9 +67,16 @@ def test_the_model_names_the_plan_the_drone_keeps(tmp_path):
     assert plan_kind(shipped.metadata) == "auto" and shipped.plan.plan_kind == "auto"
     old = StudentPlanner(_with_config(tmp_path, "old.onnx", plan_kind=None))
     assert old.plan.plan_kind == "auto"                    # exported before the key existed
-    path = _with_config(tmp_path, "flown.onnx", plan_kind="flown")
+    # a network trained against the flown plan, exported: its file names the kind
+    path = export_onnx(StudentNet(ModelConfig(d=16, cnn_channels=(4, 4, 4),
+                                              head_hidden=(16, 16, 16), plan_kind="flown")),
+                       tmp_path / "flown.onnx")
+    assert json.loads(read_metadata(path)[META_MODEL_CONFIG])["plan_kind"] == "flown"
     flown = StudentPlanner(path)
     assert flown.plan.plan_kind == "flown"
+    snap = World(family_scenario("rooms", 2)).snapshot()
+    flown.score(snap, snap.order[0], {})
+    assert flown.plan._expert.last_flights         # it chose its plan by flying the kinds
     # a reload that changes the kind gives the planner a tracker of the new kind
     _with_config(tmp_path, "flown.onnx", plan_kind="auto")
     assert flown.check_reload() and flown.plan.plan_kind == "auto"
