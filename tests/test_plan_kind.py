@@ -91,6 +91,8 @@ def test_a_flown_tracker_keeps_the_experts_choice_of_plan():
     tracker = PlanTracker("flown")
     costs = tracker.costs(snap, 0)
     assert tracker._expert.last_plan_kind == teacher.last_plan_kind
+    # the flights are the teacher's own (advice tracked): the same steps, the same choice
+    assert tracker._expert.last_flights == teacher.last_flights
     assert set(tracker._expert.last_flights) == {"lanes", "regions", "nearest", "greedy"}
     np.testing.assert_array_equal(costs, teacher.plan_costs(snap, 0))
 
@@ -117,3 +119,19 @@ def test_training_rows_equal_the_drones_features_and_kinds_cache_apart(data_dir)
     assert differ > 0          # the kinds give other plan_steps somewhere: the cache must split
     again = ds.load_episodes(data_dir, plan_kind="flown")
     np.testing.assert_array_equal(again[0].actions, flown[0].actions)
+
+
+def test_the_greedy_kind_shows_the_way_to_the_nearest_uncovered_cell(monkeypatch):
+    # greedy keeps no route; its plan costs are those of the nearest kind (steps to the nearest
+    # uncovered cell), not zeros that would leave a student reading them nowhere to go
+    import uav_coverage_core.planners.expert as expert
+
+    monkeypatch.setattr(expert, "FLOWN_KINDS", ("greedy",))
+    snap = World(family_scenario("rooms", 2)).snapshot()
+    tracker = PlanTracker("flown")
+    nearest = ExpertPlanner(track_advice=False, plan_kind="nearest")
+    for uav in snap.order:
+        costs = tracker.costs(snap, uav)
+        np.testing.assert_array_equal(costs, nearest.plan_costs(snap, uav))
+    assert tracker._expert.last_plan_kind == "greedy"
+    assert costs.max() > 0

@@ -179,12 +179,15 @@ class ExpertPlanner(Planner):
     def _flown_kind(self, snap: Snapshot) -> str:
         """The kind of ``FLOWN_KINDS`` whose expert flies the team from ``snap`` to tau in the
         fewest steps (``fly_ahead.fly``; a flight stops once it is no faster than the best so
-        far, and one that missed tau loses to any that reached it: fewest cells missing)."""
+        far, and one that missed tau loses to any that reached it: fewest cells missing). The
+        flights are the expert teacher's own, advice tracked, whatever this planner tracks: a
+        flight starts from the snapshot alone, so a lane-plan tracker (no memory of advice)
+        still chooses as the teacher does."""
         best_kind, best = FLOWN_KINDS[0], None
         self.last_flights = {}
         for kind in FLOWN_KINDS:
             twin = GreedyPlanner() if kind == "greedy" else ExpertPlanner(
-                self.off_route_factor, self.track_advice, self.plan_search, plan_kind=kind)
+                self.off_route_factor, True, self.plan_search, plan_kind=kind)
             limit = snap.step + (best[1] if best is not None and best[0] == 0 else FLIGHT_LIMIT)
             steps, missing = fly(snap, twin, limit)
             self.last_flights[kind] = (steps, missing)
@@ -330,10 +333,12 @@ class ExpertPlanner(Planner):
 
     def plan_costs(self, snap: Snapshot, uav_id: int) -> np.ndarray:
         """``J`` [steps] of each of ``snap.actions(uav_id)`` against the plan (checked or made
-        for ``snap`` first); the earlier UAVs' claims do not change it."""
+        for ``snap`` first); the earlier UAVs' claims do not change it. The greedy kind has
+        no routes: as for ``nearest``, the steps to the nearest uncovered cell (greedy's own
+        tie-break), so a student that reads the plan sees where greedy goes."""
         cells = snap.actions(uav_id)
-        if not cells or self._greedy_plan(snap):
-            return np.zeros(len(cells))
+        if not cells:
+            return np.zeros(0)
         ctx = self._prepare(snap)
         return self._cost(ctx, uav_id, cells, self._radius(snap, uav_id))
 

@@ -45,7 +45,8 @@ from uav_coverage_core.world.grid import Cell
 from .episodes import (RUN_BAG, RUN_TEACHER_BAGS, episode_id, find_episodes,  # noqa: F401
                        is_run_folder, mission_source)
 
-CACHE_VERSION = 2    # 2: the lane plan counts a move towards the next waypoint as following it
+CACHE_VERSION = 3    # 2: the lane plan counts a move towards the next waypoint as following it;
+#                    3: the flown plan is chosen by flights that track advice, greedy has costs
 DEFAULT_CACHE = ".feature_cache"     # under the data folder (hidden: find_bags skips it)
 DROP_REASONS = ("candidates_differ", "bad_scores", "no_candidates")
 SPLITS = ("train", "val", "test")
