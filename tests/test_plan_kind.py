@@ -19,6 +19,7 @@ from uav_coverage_core.planners.plan_tracker import PlanTracker
 from uav_coverage_core.planners.student import (StudentModelError, StudentPlanner,
                                                 default_model_path, plan_kind)
 from uav_coverage_core.scenario.generator import family_scenario
+from uav_coverage_core.scenario.table3 import TABLE3
 from uav_coverage_core.world.world import World
 from uav_coverage_tools.learning import dataset as ds
 from uav_coverage_tools.learning.config import TrainArgs
@@ -135,3 +136,41 @@ def test_the_greedy_kind_shows_the_way_to_the_nearest_uncovered_cell(monkeypatch
         np.testing.assert_array_equal(costs, nearest.plan_costs(snap, uav))
     assert tracker._expert.last_plan_kind == "greedy"
     assert costs.max() > 0
+
+
+def test_off_its_route_the_tracker_keeps_its_kind_where_the_teacher_flies_again(monkeypatch):
+    # one UAV flies away from its route: the flown tracker makes a new plan of the kind in use
+    # without a flight (milliseconds on a drone); a planner that re-flies (the teacher's rule)
+    # flies every kind again
+    import uav_coverage_core.planners.expert as expert
+
+    flights = []
+    real = expert.fly
+    monkeypatch.setattr(expert, "fly", lambda *a, **k: flights.append(1) or real(*a, **k))
+    world = World(TABLE3[6].scenario(0))             # 30 x 25, 6 UAVs: flown picks lanes
+    tracker = PlanTracker("flown")
+    refly = ExpertPlanner(track_advice=False, plan_kind="flown")
+    snap = world.snapshot()
+    tracker.costs(snap, snap.order[0])
+    kind = tracker._expert.last_plan_kind
+    assert kind in ("lanes", "regions")
+    calls = {"tracker": [], "refly": []}
+    runaway = snap.order[0]
+    for _ in range(30):
+        snap = world.snapshot()
+        for who, p in (("tracker", tracker), ("refly", refly)):
+            n, made = len(flights), (p.plans_made)
+            (p.costs if who == "tracker" else p.plan_costs)(snap, runaway)
+            if p.plans_made != made:
+                reason = (p._expert if who == "tracker" else p).last_replan_reason
+                calls[who].append((reason, len(flights) - n))
+        wp = tracker._expert._state.tracks[runaway].route
+        goal = wp[tracker._expert._state.tracks[runaway].ptr] if wp else snap.agent(runaway).cell
+        far = max(snap.actions(runaway), key=lambda c: max(abs(c[0] - goal[0]), abs(c[1] - goal[1])))
+        world.apply({runaway: far})
+        if len(calls["tracker"]) > 0 and len(calls["refly"]) > 1:
+            break
+    off = [c for c in calls["tracker"] if "off its route" in c[0]]
+    assert off and all(n == 0 for _, n in off), calls
+    assert tracker._expert.last_plan_kind == kind
+    assert any("off its route" in r and n > 0 for r, n in calls["refly"][1:]), calls

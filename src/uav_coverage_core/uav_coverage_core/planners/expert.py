@@ -114,7 +114,8 @@ class ExpertPlanner(Planner):
     name = "expert"
 
     def __init__(self, off_route_factor: int = 2, track_advice: bool = True,
-                 plan_search: Optional[dict] = None, plan_kind: str = "flown"):
+                 plan_search: Optional[dict] = None, plan_kind: str = "flown",
+                 refly_off_route: bool = True):
         if plan_kind not in PLAN_KINDS:
             raise ValueError(f"plan_kind must be one of {PLAN_KINDS}, got {plan_kind!r}")
         self.plan_kind = plan_kind
@@ -125,6 +126,10 @@ class ExpertPlanner(Planner):
         # plan depends on the snapshots alone (plan_tracker: the same in every node)
         self.track_advice = track_advice
         self.plan_search = dict(plan_search or {})   # make_plan's Partitioner settings
+        # ``flown``: a UAV gone off its route gets a new plan after flying every kind again
+        # (True) or a new plan of the kind in use (False: milliseconds, not seconds; the
+        # onboard tracker's choice, plan_tracker)
+        self.refly_off_route = refly_off_route
         self.reset()
 
     def reset(self, seed: int = 0) -> None:
@@ -150,9 +155,11 @@ class ExpertPlanner(Planner):
     def _key(snap: Snapshot) -> tuple:
         return (snap.width, snap.height, tuple((a.id, a.radius) for a in snap.agents))
 
-    def _new_plan(self, snap: Snapshot, uncovered: np.ndarray) -> dict[int, _Track]:
+    def _new_plan(self, snap: Snapshot, uncovered: np.ndarray,
+                  kind: Optional[str] = None) -> dict[int, _Track]:
+        """The tracks of a new plan of ``kind`` (default ``plan_kind``)."""
         pos, radii = [a.cell for a in snap.agents], [a.radius for a in snap.agents]
-        kind, t = self.plan_kind, None
+        kind, t = kind or self.plan_kind, None
         if kind == "flown":
             kind = self._flown_kind(snap)
         if kind in ("nearest", "greedy"):
@@ -258,9 +265,13 @@ class ExpertPlanner(Planner):
             return self._ctx
         uncovered = ~snap.obstacles & ~snap.covered
         st = self._state
-        if not self._valid(st, snap) or not self._advance(st, snap, uncovered):
-            st = _State(self._key(snap), self._new_plan(snap, uncovered), snap.step, snap.covered.copy(),
-                        snap.plan_epoch, self.last_plan_kind)
+        valid = self._valid(st, snap)
+        if not valid or not self._advance(st, snap, uncovered):
+            # off its route (valid, not advanced): the kind in use, unless the kinds fly again
+            keep = (st.kind if valid and self.plan_kind == "flown" and not self.refly_off_route
+                    else None)
+            st = _State(self._key(snap), self._new_plan(snap, uncovered, keep), snap.step,
+                        snap.covered.copy(), snap.plan_epoch, self.last_plan_kind)
             self._advance(st, snap, uncovered)
         st.step, st.covered = snap.step, snap.covered.copy()
         self._state = st

@@ -41,8 +41,11 @@ from .expert import ExpertPlanner
 #   auto   the detour rule picks lanes or regions (the students up to 2026-12-24 were trained
 #          on it; a node makes it in milliseconds)
 #   flown  the expert's own choice: each kind of ``expert.FLOWN_KINDS`` flown whole from the
-#          snapshot, the fastest kept (what the expert teacher flies; a plan then costs a few
-#          headless flights: tens of milliseconds on Table II grids, seconds on 161 x 63)
+#          snapshot by the teacher's planner, the fastest kept (what the expert teacher flies;
+#          such a plan costs a few headless flights: 0.2 s on Table II grids, seconds on
+#          161 x 63). Chosen when a plan is made from the state (the first decision, the UAVs
+#          changed, coverage lost, a new epoch); a UAV gone off its route gets a new plan of
+#          the kind in use, in milliseconds, where the teacher flies the kinds again
 TRACKER_KINDS = ("auto", "flown")
 DEFAULT_TRACKER_KIND = "auto"
 
@@ -56,7 +59,8 @@ class PlanTracker:
             raise ValueError(f"plan_kind must be one of {', '.join(TRACKER_KINDS)}, got "
                              f"{plan_kind!r}")
         self.plan_kind = plan_kind
-        self._expert = ExpertPlanner(track_advice=False, plan_kind=plan_kind)
+        self._expert = ExpertPlanner(track_advice=False, plan_kind=plan_kind,
+                                     refly_off_route=False)
 
     def reset(self) -> None:
         """Forget the plan (a new mission)."""

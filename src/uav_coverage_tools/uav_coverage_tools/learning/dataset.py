@@ -46,7 +46,8 @@ from .episodes import (RUN_BAG, RUN_TEACHER_BAGS, episode_id, find_episodes,  # 
                        is_run_folder, mission_source)
 
 CACHE_VERSION = 3    # 2: the lane plan counts a move towards the next waypoint as following it;
-#                    3: the flown plan is chosen by flights that track advice, greedy has costs
+#                    3: the flown plan is chosen by flights that track advice, greedy has costs,
+#                    and kept (not flown again) when a UAV goes off its route
 DEFAULT_CACHE = ".feature_cache"     # under the data folder (hidden: find_bags skips it)
 DROP_REASONS = ("candidates_differ", "bad_scores", "no_candidates")
 SPLITS = ("train", "val", "test")
