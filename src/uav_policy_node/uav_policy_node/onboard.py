@@ -18,8 +18,6 @@ from uav_coverage_ros.intent_cdr import IntentKey
 from uav_coverage_ros.replica_wiring import ReplicaWiring
 from uav_coverage_ros.world_params import load_world
 
-FIRST_CHAIN_SHARE = 0.9   # the first round's chain wait, of first_round_deadline_s
-
 
 class Onboard:
     def __init__(self, node):
@@ -33,9 +31,6 @@ class Onboard:
                                     on_round=self._on_round, on_closed=self._on_closed,
                                     on_conflict=self._on_conflict)
         self.status_file = p["status_file"]
-        self.first_timer = node.create_timer(FIRST_CHAIN_SHARE * p["first_round_deadline_s"],
-                                             self._on_first_wait)
-        self.first_timer.cancel()
         self.round_t = None
         self.round_ms = 0.0
         self.done_logged = False
@@ -53,27 +48,13 @@ class Onboard:
         if not rep.awaits_own:
             return
         view = rep.decision_view(node.p["chaining"], node.p["wave_rule"])
-        first = self.wiring._first()
-        # the first round's chain wait is nearly its whole longer deadline: the drones' nodes
-        # open it seconds apart on busy cores (seen: 5 s at 8 drones on 2 cores), and one
-        # that decided without the UAVs ahead would not fly the headless mission; the
-        # round's own deadline restarts with every intent, so its decision still counts
-        node.chain.deadline_s = (FIRST_CHAIN_SHARE * node.p["first_round_deadline_s"] if first
-                                 else node.p["intent_deadline_s"])
+        node.chain_wait(self.wiring._first())     # the first round's wait is longer
         choice = node.chain.on_state(view)
         if node.chain.waiting:
-            self.wait_timer().reset()
+            node.wait_timer().reset()
         node._publish(choice)
         if node.chain.waiting and node.p["prepare_while_waiting"]:
             node.chain.prepare()
-
-    def wait_timer(self):
-        """The timer of the chain's wait in the open round (the first round's is longer)."""
-        return self.first_timer if self.wiring._first() else self.node.timer
-
-    def _on_first_wait(self) -> None:
-        self.first_timer.cancel()
-        self.node._on_deadline()
 
     def _on_conflict(self, c) -> None:
         r = self.replica.round

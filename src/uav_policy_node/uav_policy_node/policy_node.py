@@ -78,6 +78,7 @@ PARAMS = (
 STATE_QOS, INTENT_QOS, REJECT_QOS = qos.STATE, qos.INTENTS, qos.REJECTIONS
 STALE = Rejection.STALE
 LOG_EVERY = 50   # decisions between two info lines with the median decision time
+FIRST_CHAIN_SHARE = 0.9   # the first round's chain wait, of first_round_deadline_s
 
 
 class PolicyNode(Node):
@@ -115,6 +116,15 @@ class PolicyNode(Node):
                                  event_callbacks=NO_SUB_EVENTS)
         self.timer = self.create_timer(self.p["intent_deadline_s"], self._on_deadline)
         self.timer.cancel()
+        # the first round's chain wait is nearly its whole longer deadline: the nodes open it
+        # seconds apart on busy cores (seen: 5 s at 8 drones on 2 cores) and make their first
+        # plan in it (a flown lane plan: about a second at 60 x 60); one that decided without
+        # the UAVs ahead would not fly the headless mission, and the round's own deadline
+        # restarts with every intent, so its decision still counts
+        self.first_timer = self.create_timer(
+            FIRST_CHAIN_SHARE * self.p["first_round_deadline_s"], self._on_first_wait)
+        self.first_timer.cancel()
+        self.first_round = False
         self.state_sub = None
         self.gate_t = time.monotonic()
         self.gate = self.create_timer(0.05, self._on_gate)
@@ -144,8 +154,23 @@ class PolicyNode(Node):
         self.state_sub = self.create_subscription(AgentStates, STATE_TOPIC, self._on_state,
                                                   STATE_QOS, event_callbacks=NO_SUB_EVENTS)
 
+    def chain_wait(self, first: bool) -> None:
+        """Set the chain's wait for a round opening now (the mission's first is longer)."""
+        self.first_round = first
+        self.chain.deadline_s = (FIRST_CHAIN_SHARE * self.p["first_round_deadline_s"] if first
+                                 else self.p["intent_deadline_s"])
+
+    def wait_timer(self):
+        """The timer of the chain's wait in the open round."""
+        return self.first_timer if self.first_round else self.timer
+
+    def _on_first_wait(self) -> None:
+        self.first_timer.cancel()
+        self._on_deadline()
+
     def _on_state(self, msg: AgentStates) -> None:
         self.watchdog.on_state(msg)
+        self.chain_wait(int(msg.step) == 0)
         try:
             choice = self.chain.on_state(msg)
         except ValueError as e:     # a state that does not decode: this UAV stays this round
@@ -153,7 +178,7 @@ class PolicyNode(Node):
                                     throttle_duration_sec=5.0)
             return
         if self.chain.waiting:
-            self.timer.reset()
+            self.wait_timer().reset()
         self._publish(choice)
         if self.chain.waiting and self.p["prepare_while_waiting"]:
             self.chain.prepare()      # the claim-free part of the decision while it waits
@@ -166,7 +191,7 @@ class PolicyNode(Node):
             return
         choice = self.chain.on_intent(k.step, k.uav_id, (k.x, k.y), k.attempt)
         if choice is None and self.chain.progressed:   # an awaited intent came: wait again
-            (self.onboard.wait_timer() if self.onboard is not None else self.timer).reset()
+            self.wait_timer().reset()
         self._publish(choice)
         if self.onboard is not None:
             self.onboard.on_intent(k)
@@ -176,7 +201,7 @@ class PolicyNode(Node):
         if self.chain.waiting:
             self.get_logger().warning(
                 f"step {self.chain.step}: no intent from UAV(s) {list(self.chain.pending)} "
-                f"within {self.p['intent_deadline_s']:g} s; deciding without them")
+                f"within {self.chain.deadline_s:g} s; deciding without them")
             self._publish(self.chain.on_deadline(now=float("inf")))
 
     def _on_rejection(self, msg: Rejection) -> None:
@@ -195,8 +220,7 @@ class PolicyNode(Node):
         if choice is None:
             return
         self.timer.cancel()
-        if self.onboard is not None:
-            self.onboard.first_timer.cancel()
+        self.first_timer.cancel()
         stamp = self.get_clock().now().to_msg()
         state_fp = self.onboard.replica.fp if self.onboard is not None else 0
         self.intent_pub.publish(intent_msg(choice, self.uav_id, stamp, values=False,
