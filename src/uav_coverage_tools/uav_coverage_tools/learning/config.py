@@ -115,8 +115,9 @@ class TrainArgs:
     plan_kind: str = "auto"
     """the onboard lane plan the plan_steps feature is computed against, in training and on
     the drone (the model carries it): auto (the detour rule picks lanes or regions; the
-    shipped student's) or flown (the expert teacher's own choice: each kind of plan flown
-    whole from the state, the fastest kept; a plan then costs a few headless flights)"""
+    students before 2026-12-25) or flown (the shipped student's: the expert teacher's own
+    choice, each kind of plan flown whole from the state, the fastest kept; a plan then
+    costs a few headless flights)"""
 
     def __post_init__(self):
         self.dagger_sides = tuple(int(s) for s in self.dagger_sides)
