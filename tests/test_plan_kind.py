@@ -65,7 +65,10 @@ def test_unknown_kinds_are_refused_by_name(tmp_path):
 
 def test_the_model_names_the_plan_the_drone_keeps(tmp_path):
     shipped = StudentPlanner()
-    assert plan_kind(shipped.metadata) == "auto" and shipped.plan.plan_kind == "auto"
+    named = json.loads(shipped.metadata[META_MODEL_CONFIG]).get("plan_kind", "auto")
+    assert plan_kind(shipped.metadata) == named == shipped.plan.plan_kind
+    assert StudentPlanner(_with_config(tmp_path, "auto.onnx", plan_kind="auto")).plan.plan_kind \
+        == "auto"
     old = StudentPlanner(_with_config(tmp_path, "old.onnx", plan_kind=None))
     assert old.plan.plan_kind == "auto"                    # exported before the key existed
     # a network trained against the flown plan, exported: its file names the kind
