@@ -94,8 +94,12 @@ def test_restarted_student_node_agrees_with_the_others_plans(tmp_path, domain):
     statuses = {m.step: int(m.status.plan_disagreements) for m in rec.steps if m.status}
     before = [t for t in prints if t < seen["step"] - 1]
     assert before and all(len(set(prints[t].values())) == 1 for t in before)
-    # the restarted node's first rounds: its fresh plan disagrees, the simulator counts it
-    rejoined = min(t for t in prints if t >= seen["step"] and 2 in prints[t])
+    # the restarted node's first round the simulator hears (a round that began before the
+    # new node was discovered leaves UAV 2 out and ignores its intent): its fresh plan
+    # disagrees, the simulator counts it
+    missing = {m.step: set(m.status.missing) for m in rec.steps if m.status}
+    rejoined = min(t for t in prints if t >= seen["step"] and 2 in prints[t]
+                   and 2 not in missing.get(t + 1, {2}))
     assert len(set(prints[rejoined].values())) == 2 and statuses[rejoined + 1] == 1
     # one round later every node plans anew from the state's epoch: all agree to the end
     after = [t for t in prints if t > rejoined]
