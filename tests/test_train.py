@@ -23,6 +23,7 @@ from uav_coverage_tools.cli.main import main
 from uav_coverage_core.features.encoder import FEATURE_VERSION, encode
 from uav_coverage_core.features.onnx_io import META_FEATURE_VERSION, META_TRAINING_DATA
 from uav_coverage_tools.learning import dataset as ds
+from uav_coverage_tools.learning import splits
 from uav_coverage_tools.learning.config import TrainArgs
 from uav_coverage_tools.learning.dagger import TorchStudentPlanner
 from uav_coverage_tools.learning.from_onnx import onnx_state
@@ -105,7 +106,7 @@ def test_encoded_rows_equal_the_encoder_and_the_cache_is_reused(data_dir, monkey
     ds.load_episodes(data_dir)
     assert [Path(c[1]).name for c in calls] == [Path(ep.episode_id).name]
 
-    s = ds.summarize(eps)
+    s = splits.summarize(eps)
     assert s["episodes"] == EPISODES and s["rows"] == sum(e.rows for e in eps)
     assert s["teacher_sources"] == {"greedy": s["rows"]} and list(s["per_grid"]) == ["10"]
 
@@ -132,13 +133,13 @@ def test_targets_align_to_the_encoder_and_bad_rows_are_dropped():
 
 
 def test_split_is_by_episode_and_seeded(cli_run, data_dir):
-    assert ds.split_counts(20, 0.2, 0.15) == (13, 4, 3)          # the paper's 13/4/3
+    assert splits.split_counts(20, 0.2, 0.15) == (13, 4, 3)          # the paper's 13/4/3
     ids = [f"ep_{i:03d}" for i in range(20)]
-    a = ds.split_episodes(ids, 0.2, 0.15, seed=7)
+    a = splits.split_episodes(ids, 0.2, 0.15, seed=7)
     assert [len(a[k]) for k in ("train", "val", "test")] == [13, 4, 3]
     assert sorted(a["train"] + a["val"] + a["test"]) == ids
-    assert a == ds.split_episodes(ids[::-1], 0.2, 0.15, seed=7)
-    assert a != ds.split_episodes(ids, 0.2, 0.15, seed=8)
+    assert a == splits.split_episodes(ids[::-1], 0.2, 0.15, seed=7)
+    assert a != splits.split_episodes(ids, 0.2, 0.15, seed=8)
     split = json.loads((cli_run / "data_summary.json").read_text())["split"]
     sets = [set(split[k]) for k in ("train", "val", "test")]
     assert not (sets[0] & sets[1] or sets[0] & sets[2] or sets[1] & sets[2])

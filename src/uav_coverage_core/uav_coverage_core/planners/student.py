@@ -157,11 +157,11 @@ class StudentPlanner(Planner):
         self.watch = watch
         self.reloads = 0
         self.last_reload_error: Optional[str] = None
-        self._session, self.metadata, self._key, self._parts = self._load()
+        self._session, self.metadata, self._key, self._parts, kind = self._load()
         self.uses_plan = plan_used(self.metadata)
         _release_freed_memory()
         self._ahead: Optional[tuple] = None   # (snap, uav, model key, Ahead, pooled): prepare
-        self.plan = PlanTracker(plan_kind(self.metadata))
+        self.plan = PlanTracker(kind)
 
     def reset(self, seed: int = 0) -> None:
         self.plan.reset()
@@ -215,7 +215,7 @@ class StudentPlanner(Planner):
                 f"student model {path} has inputs {names_in} and outputs {names_out}; "
                 f"expected inputs {INPUT_NAMES} and output {OUTPUT_NAMES[0]!r}")
         try:
-            plan_kind(meta)
+            kind = plan_kind(meta)
         except ValueError as e:
             raise StudentModelError(f"student model {path}: {e}: re-export it with this "
                                     "code's `uav-coverage export`") from None
@@ -226,7 +226,7 @@ class StudentPlanner(Planner):
         parts = self._split(data, session)
         # split: the whole network's session is let go (its weights again: about 9 MB a node);
         # _session is then the spatial part's (the same options)
-        return (session if parts is None else parts[0]), meta, key, parts
+        return (session if parts is None else parts[0]), meta, key, parts, kind
 
     def _split(self, data: bytes, session: ort.InferenceSession) -> Optional[tuple]:
         """``(spatial session, head session, pooled name, head input names)``: the network cut
@@ -276,10 +276,10 @@ class StudentPlanner(Planner):
         if key == self._key:
             return False
         try:
-            self._session, self.metadata, self._key, self._parts = self._load()
+            self._session, self.metadata, self._key, self._parts, kind = self._load()
             self.uses_plan = plan_used(self.metadata)
-            if plan_kind(self.metadata) != self.plan.plan_kind:
-                self.plan = PlanTracker(plan_kind(self.metadata))   # another plan: made anew
+            if kind != self.plan.plan_kind:
+                self.plan = PlanTracker(kind)   # another plan: made anew
             _release_freed_memory()
         except StudentModelError as e:
             self._key = key            # retry only when the file changes again

@@ -42,6 +42,7 @@ import torch
 
 from uav_coverage_core.features.batch import group_by_grid
 from . import dataset as ds
+from . import splits
 from .config import RUN_FILES, TrainArgs, changed_on_resume
 from .leave_out import drop_excluded
 from .losses import LossConfig, student_loss
@@ -240,7 +241,7 @@ def train(args: TrainArgs, resume: bool = False,
             f"decisions) that start with {', '.join(map(str, args.exclude_uavs))} UAVs")
     run.mkdir(parents=True, exist_ok=True)
     ds.write_json(run / RUN_FILES["args"], args.to_dict())
-    split = ds.split_episodes([e.episode_id for e in base], args.val_fraction,
+    split = splits.split_episodes([e.episode_id for e in base], args.val_fraction,
                               args.test_fraction, args.seed)
     if state is not None and state["split"] != split:
         raise ValueError(f"the episodes under {args.data} changed since the run started (the "
@@ -250,9 +251,9 @@ def train(args: TrainArgs, resume: bool = False,
     val, test = ds.SampleSet(parts["val"]), ds.SampleSet(parts["test"])
     if not ds.SampleSet(parts["train"]):
         raise ValueError(f"the training split of {args.data} holds no usable row "
-                         f"(summary: {ds.summarize(base)})")
+                         f"(summary: {splits.summarize(base)})")
     data_summary = {"data": str(args.data), "split": split, "excluded": excluded,
-                    **{k: ds.summarize(v) for k, v in parts.items()}}
+                    **{k: splits.summarize(v) for k, v in parts.items()}}
     ds.write_json(run / RUN_FILES["data"], data_summary)
 
     if args.init_onnx and state is None:
@@ -299,7 +300,7 @@ def train(args: TrainArgs, resume: bool = False,
             "model": model.state_dict(), "optimizer": opt.state_dict(),
             "scheduler": sched.state_dict(), "round_state": asdict(st), "rng": rng_states(),
             "args": args.to_dict(), "model_config": model.config.to_dict(),
-            "data_summary": {**ds.model_summary(data_summary, dagger_eps, args.teacher, st.round),
+            "data_summary": {**splits.model_summary(data_summary, dagger_eps, args.teacher, st.round),
                              "excluded_uavs": list(args.exclude_uavs)},
             "split": split, "history": history})
 
