@@ -93,6 +93,18 @@ def test_ort_threads_reach_the_onnx_runtime_session():
     assert one._session.get_session_options().intra_op_num_threads == 1
 
 
+def test_progress_guard_steps_reach_the_student_and_spare_the_rest():
+    """The node's progress_guard_steps parameter is the student's keyword; greedy, which has
+    no guard, is made without it."""
+    from uav_coverage_core.planners.progress_guard import STALL_STEPS
+    from uav_policy_node.backend import make_backend
+
+    assert make_backend("onnx", model_path=str(MODEL)).progress_guard_steps == STALL_STEPS
+    assert make_backend("onnx", model_path=str(MODEL),
+                        progress_guard_steps=0).progress_guard_steps == 0
+    assert not hasattr(make_backend("greedy", progress_guard_steps=0), "progress_guard_steps")
+
+
 def _set(client, node, executor, params):
     fut = client.set_parameters(params)
     executor.spin_until_future_complete(fut, timeout_sec=20)

@@ -8,11 +8,12 @@ import os
 
 from uav_coverage_core.planners import registry
 from uav_coverage_core.planners.base import Planner
+from uav_coverage_core.planners.progress_guard import STALL_STEPS
 from uav_coverage_core.swarm_rules import MODEL_FILE, choose_model
 
 # node parameter -> the factory keyword it is offered as (to a factory that takes that keyword)
 OPTIONAL_KWARGS = {"model_path": "model_path", "ort_threads": "intra_op_threads",
-                   "seed": "seed"}
+                   "seed": "seed", "progress_guard_steps": "progress_guard_steps"}
 
 
 def _factory(name: str):
@@ -38,13 +39,14 @@ def installed_model() -> str:
 
 
 def make_backend(name: str, *, model_path: str = "", ort_threads: int = 1,
-                 seed: int = 0) -> Planner:
+                 seed: int = 0, progress_guard_steps: int = STALL_STEPS) -> Planner:
     """A planner for backend ``name``; ValueError naming the parameter (``backend``, or
     ``model_path`` for a model file that is missing, corrupt or of another version) when it
     is unknown or cannot load, or when a learned model's first decision is not finite or out
     of range (``runner.student_probe``): the node logs that one line and exits 2. ``model_path`` and
     ``ort_threads`` (ONNX Runtime intra-op threads, spinning off; the student's keyword is
-    ``intra_op_threads``) go to factories that take them; the file is
+    ``intra_op_threads``) and ``progress_guard_steps`` (``planners.progress_guard``) go to
+    factories that take them; the file is
     ``swarm_rules.choose_model(model_path, installed_model())``: an empty ``model_path`` is
     ``$UAV_COVERAGE_STUDENT_MODEL`` if set, else the installed student, else the checkout's;
     ``reset(seed)`` starts seeded planners."""
@@ -52,7 +54,8 @@ def make_backend(name: str, *, model_path: str = "", ort_threads: int = 1,
         raise ValueError(f"parameter 'backend' = {name!r} is unknown; choose one of: "
                          f"{', '.join(registry.planner_names())}")
     offered = {OPTIONAL_KWARGS["model_path"]: model_path,
-               OPTIONAL_KWARGS["ort_threads"]: ort_threads, OPTIONAL_KWARGS["seed"]: seed}
+               OPTIONAL_KWARGS["ort_threads"]: ort_threads, OPTIONAL_KWARGS["seed"]: seed,
+               OPTIONAL_KWARGS["progress_guard_steps"]: progress_guard_steps}
     try:
         params = inspect.signature(_factory(name)).parameters
     except (TypeError, ValueError, ImportError, AttributeError):

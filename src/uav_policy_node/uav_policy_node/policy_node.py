@@ -21,6 +21,7 @@ from rclpy.node import Node
 from uav_coverage_msgs.msg import AgentStates, Intent, Rejection
 
 from uav_coverage_core.planners.chain import Choice, IntentChain
+from uav_coverage_core.planners.progress_guard import STALL_STEPS
 from uav_coverage_core.planners.registry import planner_names
 from uav_coverage_core.swarm_rules import CHAIN_WAIT_S
 from uav_coverage_core.world.grid import index_cell
@@ -44,6 +45,10 @@ PARAMS = (
           "$UAV_COVERAGE_STUDENT_MODEL if set, else the student installed in "
           "share/uav_policy_node/models (uav_coverage_core.swarm_rules.choose_model)"),
     Param("ort_threads", 1, "threads", "ONNX Runtime intra-op threads (spinning off)", 1, 64),
+    Param("progress_guard_steps", STALL_STEPS, "steps", "a learned backend: once the "
+          "swarm's coverage has not grown for this many steps, its choice is kept to moves "
+          "that cover a cell, get closer to one or follow the lane plan "
+          "(uav_coverage_core.planners.progress_guard); 0: off", 0, 10000),
     Param("intent_deadline_s", CHAIN_WAIT_S, "s", "longest wait for the next intent of the "
           "UAVs ahead in the order, from the state's arrival or the last of them heard; half "
           "the simulator's deadline (uav_coverage_core.swarm_rules.chain_wait_s)",
@@ -89,7 +94,8 @@ class PolicyNode(Node):
             raise ParamError("parameter 'uav_id' is required: the id of the UAV (>= 0)")
         try:
             planner = make_backend(self.p["backend"], model_path=self.p["model_path"],
-                                   ort_threads=self.p["ort_threads"], seed=self.p["seed"])
+                                   ort_threads=self.p["ort_threads"], seed=self.p["seed"],
+                                   progress_guard_steps=self.p["progress_guard_steps"])
         except ValueError as e:
             raise ParamError(str(e)) from None
         self.uav_id = self.p["uav_id"]

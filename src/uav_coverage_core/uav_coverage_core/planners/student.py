@@ -37,6 +37,7 @@ from ..world.snapshot import Snapshot
 from ..swarm_rules import MODEL_ENV, choose_model  # noqa: F401 - MODEL_ENV: its importers
 from .base import ActionValues, Planner
 from .plan_tracker import DEFAULT_TRACKER_KIND, TRACKER_KINDS, PlanTracker
+from .progress_guard import GUARD_REASON, STALL_STEPS, guard_scores, guard_stage, progress_mask
 
 
 class StudentModelError(RuntimeError):
@@ -143,15 +144,23 @@ class StudentPlanner(Planner):
     model_path: the .onnx file (default ``default_model_path()``).
     intra_op_threads: ONNX Runtime threads (1: a drone's core is shared); spinning is off.
     watch: re-check the file before each decision and reload it when it changed.
+    progress_guard_steps: the team stalled this many steps (no coverage growth), the network's
+        choice is kept to moves that make progress (``planners.progress_guard``); 0: off.
     """
 
     name = "student"
     uses_plan = True      # the model reads plan_steps (``plan_used``; set at each load)
 
     def __init__(self, model_path: Optional[str | os.PathLike] = None,
-                 intra_op_threads: int = 1, watch: bool = True):
+                 intra_op_threads: int = 1, watch: bool = True,
+                 progress_guard_steps: int = STALL_STEPS):
         if intra_op_threads < 1:
             raise ValueError(f"intra_op_threads must be >= 1, got {intra_op_threads}")
+        if int(progress_guard_steps) < 0:
+            raise ValueError(f"progress_guard_steps must be >= 0 (0: off), got "
+                             f"{progress_guard_steps}")
+        self.progress_guard_steps = int(progress_guard_steps)
+        self.guarded = 0      # decisions the progress guard changed the ranking of
         self.model_path = Path(model_path) if model_path is not None else default_model_path()
         self.intra_op_threads = int(intra_op_threads)
         self.watch = watch
@@ -341,5 +350,12 @@ class StudentPlanner(Planner):
         # NaN -> 0 (fmax / fmin skip a NaN), then clipped to [0, 1] (+-inf -> 1 / 0), scaled
         # to [0, 100]
         scores = np.fmin(np.fmax(q, 0.0), 1.0) * Q_SCALE
-        return ActionValues(uav_id, tuple(cells), tuple(scores.tolist()),
-                            ("",) * len(cells), self.name)
+        reasons = ("",) * len(cells)
+        stage = guard_stage(snap.coverage_history, self.progress_guard_steps)
+        if stage:
+            keep = progress_mask(inputs["actions"][0, :len(cells)], stage, self.uses_plan)
+            scores, changed = guard_scores(scores, keep)
+            if changed:
+                self.guarded += 1
+                reasons = tuple("" if k else GUARD_REASON for k in keep)
+        return ActionValues(uav_id, tuple(cells), tuple(scores.tolist()), reasons, self.name)
