@@ -56,6 +56,20 @@ def test_stall_lengths_read_from_the_coverage_history():
     assert guard_stage(h, 4, 2) == 0 and guard_stage(h, 0, 30) == 0
 
 
+def test_the_stage_read_from_the_last_values_is_the_whole_historys():
+    """guard_stage reads only the last hold + 2 steps + 2 values (a decision converts a few
+    dozen, not the mission's): the stage is that of the whole history."""
+    rng = np.random.default_rng(0)
+    for _ in range(3000):
+        grows = rng.random(int(rng.integers(1, 120))) < rng.uniform(0.05, 0.9)
+        h = tuple(np.cumsum(grows).astype(float).tolist())
+        for steps in (1, 2, 4, 6):
+            for hold in (0, 5, 30):
+                s = longest_recent_stall(h, hold)
+                want = 2 if s >= 2 * steps else 1 if s >= steps else 0
+                assert guard_stage(h, steps, hold) == want, (h, steps, hold)
+
+
 def test_kept_candidates_rank_above_the_others_in_the_networks_order():
     s = np.array([100.0, 0.0, 50.0, 20.0])
     keep = np.array([False, True, False, True])

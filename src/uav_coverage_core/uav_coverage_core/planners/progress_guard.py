@@ -61,18 +61,14 @@ def progress_mask(actions: np.ndarray, stage: int, use_plan: bool) -> np.ndarray
 def longest_recent_stall(history: Sequence[float], hold: int) -> int:
     """The longest run of steps without coverage growth among the runs still going on or
     ended within the last ``hold`` steps (0 if none)."""
-    h = np.asarray(history, dtype=np.float64)
-    if h.size < 2:
-        return 0
-    last = h.size - 1
-    # the steps it grew at, with the start as one; a run lies between two of them, the last
-    # one going on to the latest step
-    grew = np.concatenate(([0], np.nonzero(h[1:] > h[:-1] + 1e-12)[0] + 1))
-    starts = grew
-    ends = np.concatenate((grew[1:], [last]))
-    lengths = np.concatenate((ends[:-1] - starts[:-1] - 1, [last - starts[-1]]))
-    recent = ends >= h.size - 1 - hold
-    return int(lengths[recent].max()) if recent.any() else 0
+    h = [float(v) for v in history]
+    last, best, start = len(h) - 1, 0, 0      # start: the step it last grew at (0: the start)
+    for i in range(1, len(h)):
+        if h[i] > h[i - 1] + 1e-12:
+            if i >= last - hold:              # the run before it ended recently enough
+                best = max(best, i - start - 1)
+            start = i
+    return max(best, last - start) if last > 0 else 0
 
 
 def guard_stage(history: Sequence[float], steps: int = STALL_STEPS,
@@ -81,7 +77,9 @@ def guard_stage(history: Sequence[float], steps: int = STALL_STEPS,
     steps) or 2 (one of ``2 * steps`` or more)."""
     if steps <= 0:
         return 0
-    s = longest_recent_stall(history, hold)
+    # the last hold + 2 steps + 2 values decide it (a longer run is seen at 2 steps or more):
+    # a decision converts a few dozen values, not the whole mission's
+    s = longest_recent_stall(history[-(hold + 2 * steps + 2):], hold)
     return 2 if s >= 2 * steps else 1 if s >= steps else 0
 
 
