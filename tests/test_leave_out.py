@@ -149,6 +149,11 @@ def test_suite_trains_exports_resumes_and_reports_leave_out_students(data_dir, t
     assert {n: s["status"] for n, s in again["students"].items()} == {"2": "done before",
                                                                       "4": "done before"}
     assert LEAVE_OUT_COUNTS == (2, 4, 5, 6)
+    # students of another lane plan than the suite's student are not done: trained again
+    import dataclasses
+
+    assert lo.is_done(plan, 2) is not None and studs["2"]["plan_kind"] == "auto"
+    assert lo.is_done(dataclasses.replace(plan, plan_kind="flown"), 2) is None
 
     # a run of another feature encoder is not resumed (it would mix encoders)
     summary_file = runs / "4" / "data_summary.json"

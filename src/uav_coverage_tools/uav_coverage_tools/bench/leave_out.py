@@ -4,11 +4,12 @@ For each N in ``paper.LEAVE_OUT_COUNTS`` (2, 4, 5, 6), as child processes of the
 (``sys.executable -m uav_coverage_tools.cli.main``), ``jobs`` students at a time::
 
     uav-coverage train --data DATA --out OUT/leave_out_runs/N --exclude-uavs N --epochs E
-                       --threads 1 --no-progress --no-export --no-tensorboard [--resume]
+                       --plan-kind K --threads 1 --no-progress --no-export --no-tensorboard [--resume]
     uav-coverage export OUT/leave_out_runs/N --out DIR/leave_out_N.onnx
 
-A student is done once ``OUT/leave_out_runs/N/leave_out.json`` (written last) names the same
-data, epochs and feature version and its .onnx file exists: a rerun skips it (a run folder of
+K is the lane plan of the suite's student (its ``model_config``: the leave-N-out students are
+trained like it). A student is done once ``OUT/leave_out_runs/N/leave_out.json`` (written
+last) names the same data, epochs, plan kind and feature version and its .onnx file exists: a rerun skips it (a run folder of
 another feature version is an error: it cannot be resumed). An interrupted run goes on with
 ``--resume`` (``learning.train`` continues from checkpoints/last.pt exactly; a finished run
 does nothing more), so the suite is resumable student by student. Each child's output goes
@@ -59,6 +60,7 @@ class LeaveOutPlan:
     counts: tuple[int, ...]
     epochs: int = DEFAULT_EPOCHS
     jobs: int = 2
+    plan_kind: str = "auto"      # the lane plan trained on (``train --plan-kind``): the model's
 
     def run(self, n: int) -> Path:
         return self.runs_dir / str(n)
@@ -106,6 +108,7 @@ def is_done(plan: LeaveOutPlan, n: int) -> Optional[dict]:
     version and its model file exists (else None: it has to be trained or resumed)."""
     rec = _read_json(plan.run(n) / MARKER)
     if (rec and rec.get("data") == str(plan.data) and rec.get("epochs") == plan.epochs
+            and rec.get("plan_kind", "auto") == plan.plan_kind
             and rec.get("feature_version") == _feature_version() and plan.onnx(n).is_file()):
         return rec
     return None
@@ -124,13 +127,14 @@ def check_stale(plan: LeaveOutPlan, n: int) -> None:
                          "(or give another --out) to train it again")
 
 
-def count_left_out(data: Path, counts, progress: bool) -> dict[int, dict]:
+def count_left_out(data: Path, counts, progress: bool, plan_kind: str = "auto"
+                   ) -> dict[int, dict]:
     """Encode every episode under ``data`` once (into the cache the children read) and count,
     per N, the episodes and decisions a leave-N-out student keeps and drops."""
     from ..learning import dataset as ds
     from ..learning.leave_out import drop_excluded
 
-    eps = ds.load_episodes(data, progress=progress)
+    eps = ds.load_episodes(data, progress=progress, plan_kind=plan_kind)
     out = {}
     for n in counts:
         kept, info = drop_excluded(eps, (n,))
@@ -222,7 +226,8 @@ def _train_one(plan: LeaveOutPlan, n: int, bar: _Progress, children: _Children) 
     resumed = (run / "checkpoints" / "last.pt").is_file()
     before = _epochs_logged(run) if resumed else 0
     cmd = _cli("train", "--data", plan.data, "--out", run, "--exclude-uavs", n,
-               "--epochs", plan.epochs, "--threads", 1, "--no-progress", "--no-export",
+               "--epochs", plan.epochs, "--plan-kind", plan.plan_kind, "--threads", 1,
+               "--no-progress", "--no-export",
                "--no-tensorboard", *(["--resume"] if resumed else []))
 
     def on_line(line: str) -> None:
@@ -265,6 +270,7 @@ def _record(plan: LeaveOutPlan, n: int, resumed: bool, before: int, train_wall: 
                  "decisions": (summary.get(k) or {}).get("rows")} for k in ("train", "val", "test")}
     excluded = summary.get("excluded") or {}
     return {"n": n, "data": str(plan.data), "epochs": plan.epochs, "run": str(run),
+            "plan_kind": plan.plan_kind,
             "feature_version": (summary.get("train") or {}).get("feature_version"),
             "onnx": str(plan.onnx(n)), "resumed": resumed, "epochs_before": before,
             "epochs_run": len(log), "best_epoch": best.get("epoch"),
@@ -303,7 +309,7 @@ def train_leave_out(plan: LeaveOutPlan, say: Callable[[str], None] = print,
     counts: dict[int, dict] = {}
     if todo:
         try:
-            counts = count_left_out(data, todo, progress)
+            counts = count_left_out(data, todo, progress, plan.plan_kind)
         except FileNotFoundError as e:
             raise ValueError(f"--train-leave-out: {e}") from None
         todo.sort(key=lambda k: -counts[k]["kept_rows"])    # the longest first: even waves

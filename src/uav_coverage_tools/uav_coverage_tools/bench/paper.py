@@ -215,6 +215,17 @@ def build_jobs(cfg: PaperConfig, m: Methods) -> list[dict]:
     return jobs
 
 
+def _plan_kind(model) -> str:
+    """The lane plan the suite's student was trained on (its ``model_config``; ``auto`` when
+    the file is not there): the leave-N-out students are trained on the same."""
+    from uav_coverage_core.planners.student import StudentPlanner, StudentModelError
+
+    try:
+        return StudentPlanner(model, watch=False).plan.plan_kind
+    except (StudentModelError, ValueError):
+        return "auto"
+
+
 def run_paper(out_dir: str | Path, cfg: PaperConfig,
               say: Callable[[str], None] = print, progress: bool = True) -> dict:
     """Run the suite into ``out_dir``: REPORT.md, the PNGs and results.json. Returns the
@@ -230,7 +241,8 @@ def run_paper(out_dir: str | Path, cfg: PaperConfig,
     if cfg.train_leave_out is not None:
         plan = LeaveOutPlan(data=Path(cfg.train_leave_out).resolve(), runs_dir=out / RUNS_DIR,
                             model_dir=cfg.leave_out_folder(), counts=LEAVE_OUT_COUNTS,
-                            epochs=cfg.leave_out_epochs, jobs=cfg.workers)
+                            epochs=cfg.leave_out_epochs, jobs=cfg.workers,
+                            plan_kind=_plan_kind(cfg.student_path()))
         training = train_leave_out(plan, say=say, progress=progress)
     t0 = time.perf_counter()
     methods = resolve_methods(cfg.model, cfg.leave_out_folder())
