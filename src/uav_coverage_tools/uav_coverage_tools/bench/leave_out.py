@@ -343,6 +343,7 @@ def train_leave_out(plan: LeaveOutPlan, say: Callable[[str], None] = print,
         if errors:
             raise ValueError("\n".join(errors) + "\n(rerun the suite to resume the rest)")
     return {"data": str(data), "epochs": plan.epochs, "jobs": plan.jobs,
+            "plan_kind": plan.plan_kind,
             "runs_dir": str(plan.runs_dir), "model_dir": str(plan.model_dir),
             "wall_s": time.perf_counter() - t0,
             "counts": {str(k): v for k, v in counts.items()},
