@@ -62,6 +62,27 @@ def test_ranking_needs_a_clear_preference_and_m_can_be_zero():
     assert float(out["rank"]) == pytest.approx(2.0 * (0.05 * 1.5 + 0.5), rel=1e-6)
 
 
+def test_a_smaller_rank_margin_ranks_near_ties():
+    """train --rank-margin: gaps of 2 teacher points are left out at the paper's 0.05 and
+    ranked at 0.01 (the student reversed them: a positive hinge)."""
+    pred = torch.tensor([[0.1, 0.9, 0.5]])
+    t = torch.tensor([[50.0, 48.0, 49.0]])
+    args = (torch.ones(1, 3, dtype=torch.bool), torch.tensor([-1]), torch.tensor([0.2]))
+    assert float(student_loss(pred, t, *args, LossConfig(delta0=0.05))["rank"]) == 0.0
+    near = float(student_loss(pred, t, *args, LossConfig(delta0=0.01))["rank"])
+    sigma = float(torch.tensor([0.50, 0.48, 0.49]).std(unbiased=False))
+    d = 0.01 * (1 + sigma)           # pairs (0, 1) gap .02 w .04, (0, 2) gap .01 < d: left out
+    assert near == pytest.approx(0.04 * (d + 0.8), rel=1e-5)
+
+
+def test_rank_margin_is_checked_and_reaches_the_loss(tmp_path):
+    from uav_coverage_tools.learning.config import TrainArgs
+
+    with pytest.raises(ValueError, match="rank_margin"):
+        TrainArgs(data=str(tmp_path), out=str(tmp_path / "run"), rank_margin=-0.01).validate()
+    assert TrainArgs(data=str(tmp_path), out=str(tmp_path / "run")).rank_margin == 0.05
+
+
 def test_rows_without_valid_candidates_are_refused():
     with pytest.raises(ValueError, match="valid candidate"):
         student_loss(torch.zeros(2, 2), torch.zeros(2, 2),
