@@ -83,6 +83,27 @@ def test_rank_margin_is_checked_and_reaches_the_loss(tmp_path):
     assert TrainArgs(data=str(tmp_path), out=str(tmp_path / "run")).rank_margin == 0.05
 
 
+def test_the_choice_term_puts_the_pick_on_the_teachers_best_moves():
+    """train --lambda-choice: -log softmax(Qhat / 0.02) of the teacher's best moves (all of a
+    tie), added to eq. 25 only when its weight is > 0."""
+    pred = torch.tensor([[0.5, 0.47, 0.1], [0.2, 0.2, 0.9]])
+    t = torch.tensor([[100.0, 97.0, 0.0], [90.0, 90.0, 10.0]])
+    mask = torch.tensor([[True, True, True], [True, True, True]])
+    args = (mask, torch.tensor([-1, -1]), torch.tensor([0.2, 0.2]))
+    off = student_loss(pred, t, *args)
+    on = student_loss(pred, t, *args, LossConfig(lambda_choice=0.5))
+    row0 = math.log(1 + math.exp(-1.5) + math.exp(-20.0))       # logits 25, 23.5, 5
+    row1 = math.log(1 + 1 + math.exp(35.0)) - math.log(2)       # the best are a tie: 0 and 1
+    assert float(off["choice"]) == 0.0
+    assert float(on["choice"]) == pytest.approx((row0 + row1) / 2, rel=1e-5)
+    assert float(on["loss"]) == pytest.approx(float(off["loss"]) + 0.5 * float(on["choice"]),
+                                              rel=1e-6)
+    # a padded candidate takes no share of the softmax
+    pad = student_loss(pred[:1], t[:1], torch.tensor([[True, True, False]]), torch.tensor([-1]),
+                       torch.tensor([0.2]), LossConfig(lambda_choice=1.0))
+    assert float(pad["choice"]) == pytest.approx(math.log(1 + math.exp(-1.5)), rel=1e-5)
+
+
 def test_rows_without_valid_candidates_are_refused():
     with pytest.raises(ValueError, match="valid candidate"):
         student_loss(torch.zeros(2, 2), torch.zeros(2, 2),

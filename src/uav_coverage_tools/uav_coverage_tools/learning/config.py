@@ -65,6 +65,10 @@ class TrainArgs:
     """weight of the adaptive pairwise ranking loss (eq. 25)"""
     lambda_stay: float = 1.0
     """weight of the coverage-aware stay penalty (eq. 25)"""
+    lambda_choice: float = 0.0
+    """weight of a choice term beyond the paper's eq. 25 (learning/losses.py; 0: off, the
+    paper's objective): the network's pick as a softmax (temperature 0.02 scaled Q) taught to
+    land on the teacher's best move however close the runner-up"""
     rank_margin: float = 0.05
     """the ranking loss's base margin delta_0 (eq. 27; scaled Q: 0.05 is 5 teacher points, the
     paper's); pairs of candidates closer than delta_0 (1 + sigma) are left to the MSE alone"""
@@ -140,8 +144,8 @@ class TrainArgs:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         if not self.lr_factor < 1:
             raise ValueError(f"lr_factor must be < 1, got {self.lr_factor}")
-        for name in ("weight_decay", "lambda_mse", "lambda_rank", "lambda_stay", "rank_margin",
-                     "seed", "dagger_rounds", "dagger_seed"):
+        for name in ("weight_decay", "lambda_mse", "lambda_rank", "lambda_stay", "lambda_choice",
+                     "rank_margin", "seed", "dagger_rounds", "dagger_seed"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
         v, t = self.val_fraction, self.test_fraction

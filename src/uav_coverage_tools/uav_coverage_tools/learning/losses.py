@@ -12,7 +12,12 @@ candidates; ``a*_i`` its best target (the first one on ties, as ``argmax``).
   (0 when M = 0);
 - eqs. 32-33 ``L_Stay = (1/B) sum_i 1(c_i < 0.95 and a*_i != stay) max(0, Qhat_i,stay - 0.3)``
   (rows without a stay candidate add 0);
-- eq. 25 ``L = lambda_MSE L_MSE + lambda_Rank L_Rank + lambda_Stay L_Stay``.
+- eq. 25 ``L = lambda_MSE L_MSE + lambda_Rank L_Rank + lambda_Stay L_Stay``;
+- beyond the paper, off by default (``lambda_choice`` 0): ``+ lambda_Choice L_Choice``, ``L_Choice
+  = (1/B) sum_i -log sum_{a in A*_i} softmax_a(Qhat_i / T)`` over the valid candidates, ``A*_i``
+  the candidates whose target is the best (within 1e-6): the network's pick as a softmax of
+  temperature T (``choice_temperature``, scaled Q), taught to land on the teacher's best move
+  however close the runner-up (the ranking margin leaves near-ties to the MSE).
 """
 from __future__ import annotations
 
@@ -32,6 +37,8 @@ class LossConfig:
     weight_scale, weight_cap: eq. 30's ``min(|dQ| / weight_scale, weight_cap)``.
     low_coverage: c_i below this counts as low coverage (eq. 32), fraction in [0, 1].
     stay_cap: eq. 33's allowed stay value (scaled Q).
+    lambda_choice, choice_temperature: the weight and softmax temperature (scaled Q) of the
+        choice term (not the paper's; 0: off).
     """
 
     lambda_mse: float = 1.0
@@ -42,6 +49,8 @@ class LossConfig:
     weight_cap: float = 2.0
     low_coverage: float = 0.95
     stay_cap: float = 0.3
+    lambda_choice: float = 0.0
+    choice_temperature: float = 0.02
 
 
 def scale_targets(targets: torch.Tensor) -> torch.Tensor:
@@ -97,12 +106,25 @@ def stay_loss(pred: torch.Tensor, best: torch.Tensor, stay_index: torch.Tensor,
     return torch.where(active, pen, torch.zeros_like(pen)).sum() / pred.shape[0]
 
 
+def choice_loss(pred: torch.Tensor, q: torch.Tensor, mask: torch.Tensor,
+                cfg: LossConfig = LossConfig()) -> torch.Tensor:
+    """The choice term on scaled targets ``q``: the mean over rows of -log of the probability
+    softmax(pred / T) over the valid candidates puts on the teacher's best ones."""
+    neg = torch.full_like(pred, -torch.inf)
+    logits = torch.where(mask, pred / cfg.choice_temperature, neg)
+    best = torch.where(mask, q, neg).max(dim=1, keepdim=True).values
+    is_best = mask & (q >= best - 1e-6)
+    picked = torch.logsumexp(torch.where(is_best, logits, neg), dim=1)
+    return (torch.logsumexp(logits, dim=1) - picked).mean()
+
+
 def student_loss(pred: torch.Tensor, targets: torch.Tensor, mask: torch.Tensor,
                  stay_index: torch.Tensor, coverage: torch.Tensor,
                  cfg: LossConfig = LossConfig()) -> dict[str, torch.Tensor]:
     """The whole objective. ``pred`` (B, K) network outputs (scaled Q), ``targets`` (B, K)
     teacher Q in [0, 100], ``mask`` (B, K) bool valid candidates (each row needs one).
-    Returns ``{"loss", "mse", "rank", "stay"}`` (the loss of eq. 25 and its terms)."""
+    Returns ``{"loss", "mse", "rank", "stay", "choice"}`` (the loss of eq. 25, with the choice
+    term when ``lambda_choice`` > 0, and its terms; ``choice`` is 0 when it is off)."""
     if not bool(mask.any(dim=1).all()):
         raise ValueError("every row of the batch needs at least one valid candidate")
     q = scale_targets(targets.to(pred.dtype))
@@ -111,4 +133,7 @@ def student_loss(pred: torch.Tensor, targets: torch.Tensor, mask: torch.Tensor,
     rank = rank_loss(pred, q, mask, sigma, best, cfg)
     stay = stay_loss(pred, best, stay_index, coverage.to(pred.dtype), cfg)
     total = cfg.lambda_mse * mse + cfg.lambda_rank * rank + cfg.lambda_stay * stay
-    return {"loss": total, "mse": mse, "rank": rank, "stay": stay}
+    choice = choice_loss(pred, q, mask, cfg) if cfg.lambda_choice > 0 else torch.zeros_like(mse)
+    if cfg.lambda_choice > 0:
+        total = total + cfg.lambda_choice * choice
+    return {"loss": total, "mse": mse, "rank": rank, "stay": stay, "choice": choice}

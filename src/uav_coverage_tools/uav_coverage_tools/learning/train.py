@@ -272,7 +272,8 @@ def train(args: TrainArgs, resume: bool = False,
                                        plan_kind=args.plan_kind))
     model = model.to(args.device)
     cfg = LossConfig(lambda_mse=args.lambda_mse, lambda_rank=args.lambda_rank,
-                     lambda_stay=args.lambda_stay, delta0=args.rank_margin)
+                     lambda_stay=args.lambda_stay, delta0=args.rank_margin,
+                     lambda_choice=args.lambda_choice)
 
     def fresh_optim():
         opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=args.weight_decay)
