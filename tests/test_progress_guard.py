@@ -12,14 +12,12 @@ import math
 from pathlib import Path
 
 import numpy as np
-import onnx
 import pytest
 from onnx import TensorProto, helper
 
+from onnx_helpers import save_tiny_model
 from test_progress import KINDS, diameter, longest_stall, mission
-from uav_coverage_core.features import FEATURE_VERSION
 from uav_coverage_core.features.encoder import encode
-from uav_coverage_core.features.onnx_io import META_FEATURE_VERSION, ONNX_INPUTS
 from uav_coverage_core.planners.progress_guard import (GUARD_REASON, STALL_STEPS, guard_scores,
                                                        guard_stage, longest_recent_stall,
                                                        progress_mask, stalled_for)
@@ -32,17 +30,9 @@ DTYPES = {"float32": TensorProto.FLOAT, "bool": TensorProto.BOOL}
 
 def stay_model(path: Path) -> Path:
     """``q`` = the ``stay`` feature (actions[:, :, 4]): 1 for staying, 0 for every move."""
-    inputs = [helper.make_tensor_value_info(s.name, DTYPES[s.dtype], list(s.shape))
-              for s in ONNX_INPUTS]
     index = helper.make_tensor("stay_index", TensorProto.INT64, [], [4])
     node = helper.make_node("Gather", ["actions", "stay_index"], ["q"], axis=2)
-    out = helper.make_tensor_value_info("q", TensorProto.FLOAT, ["batch", "actions"])
-    graph = helper.make_graph([node], "stays", inputs, [out], initializer=[index])
-    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 18)])
-    model.ir_version = 8
-    helper.set_model_props(model, {META_FEATURE_VERSION: str(FEATURE_VERSION)})
-    onnx.save(model, str(path))
-    return path
+    return save_tiny_model(path, node, [index])
 
 
 def test_stall_lengths_read_from_the_coverage_history():

@@ -18,9 +18,9 @@ import pytest
 from onnx import TensorProto, helper
 
 from uav_coverage_core.features import FEATURE_VERSION
-from uav_coverage_core.features.onnx_io import META_FEATURE_VERSION, ONNX_INPUTS
 from uav_coverage_core.planners.student import StudentModelError, StudentPlanner
 from cli_helpers import run_cli as cli
+from onnx_helpers import save_tiny_model
 
 SCENARIO = """\
 name: student-checks
@@ -36,18 +36,10 @@ DTYPES = {"float32": TensorProto.FLOAT, "bool": TensorProto.BOOL}
 def tiny_model(path: Path, axis: int = 2, version=FEATURE_VERSION, out_name: str = "q") -> Path:
     """A model with the right inputs; ``q`` averages ``actions`` over ``axis`` (2: the right
     (batch, actions) shape; 1: (batch, 15))."""
-    inputs = [helper.make_tensor_value_info(s.name, DTYPES[s.dtype], list(s.shape))
-              for s in ONNX_INPUTS]
     axes = helper.make_tensor("axes", TensorProto.INT64, [1], [axis])
     node = helper.make_node("ReduceMean", ["actions", "axes"], [out_name], keepdims=0)
-    shape = ["batch", "actions"] if axis == 2 else ["batch", 15]
-    out = helper.make_tensor_value_info(out_name, TensorProto.FLOAT, shape)
-    graph = helper.make_graph([node], "tiny", inputs, [out], initializer=[axes])
-    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 18)])
-    model.ir_version = 8
-    helper.set_model_props(model, {META_FEATURE_VERSION: str(version)})
-    onnx.save(model, str(path))
-    return path
+    shape = ("batch", "actions") if axis == 2 else ("batch", 15)
+    return save_tiny_model(path, node, [axes], out_name, shape, version)
 
 
 SHIPPED = Path(__file__).resolve().parents[1] / "models" / "student.onnx"
