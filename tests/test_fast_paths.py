@@ -65,6 +65,7 @@ def test_student_q_mapping_clips_and_zeroes_nan(tmp_path):
         def __init__(self, q):
             self.q, self.watch, self.plan, self.name = q, False, None, "student"
             self._parts = self._ahead = None     # the whole network: q_values
+            self.progress_guard_steps, self.guarded = 0, 0   # the mapping alone, unguarded
 
         def q_values(self, inputs):
             return self.q
