@@ -4,13 +4,15 @@ For each N in ``paper.LEAVE_OUT_COUNTS`` (2, 4, 5, 6), as child processes of the
 (``sys.executable -m uav_coverage_tools.cli.main``), ``jobs`` students at a time::
 
     uav-coverage train --data DATA --out OUT/leave_out_runs/N --exclude-uavs N --epochs E
-                       --plan-kind K --threads 1 --no-progress --no-export --no-tensorboard [--resume]
+                       --plan-kind K --threads 1 --no-progress --no-export --no-tensorboard
+                       [--resume]
     uav-coverage export OUT/leave_out_runs/N --out DIR/leave_out_N.onnx
 
 K is the lane plan of the suite's student (its ``model_config``: the leave-N-out students are
 trained like it). A student is done once ``OUT/leave_out_runs/N/leave_out.json`` (written
-last) names the same data, epochs, plan kind and feature version and its .onnx file exists: a rerun skips it (a run folder of
-another feature version is an error: it cannot be resumed). An interrupted run goes on with
+last) names the same data, epochs, plan kind and feature version and its .onnx file exists:
+a rerun skips it (a run folder of another feature version is an error: it cannot be
+resumed). An interrupted run goes on with
 ``--resume`` (``learning.train`` continues from checkpoints/last.pt exactly; a finished run
 does nothing more), so the suite is resumable student by student. Each child's output goes
 to ``train.log`` / ``export.log`` in its run folder; the parent shows one progress bar over
@@ -227,8 +229,8 @@ def _train_one(plan: LeaveOutPlan, n: int, bar: _Progress, children: _Children) 
     before = _epochs_logged(run) if resumed else 0
     cmd = _cli("train", "--data", plan.data, "--out", run, "--exclude-uavs", n,
                "--epochs", plan.epochs, "--plan-kind", plan.plan_kind, "--threads", 1,
-               "--no-progress", "--no-export",
-               "--no-tensorboard", *(["--resume"] if resumed else []))
+               "--no-progress", "--no-export", "--no-tensorboard",
+               *(["--resume"] if resumed else []))
 
     def on_line(line: str) -> None:
         m = _EPOCH_LINE.match(line)

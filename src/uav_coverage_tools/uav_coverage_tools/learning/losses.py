@@ -133,7 +133,8 @@ def student_loss(pred: torch.Tensor, targets: torch.Tensor, mask: torch.Tensor,
     rank = rank_loss(pred, q, mask, sigma, best, cfg)
     stay = stay_loss(pred, best, stay_index, coverage.to(pred.dtype), cfg)
     total = cfg.lambda_mse * mse + cfg.lambda_rank * rank + cfg.lambda_stay * stay
-    choice = choice_loss(pred, q, mask, cfg) if cfg.lambda_choice > 0 else torch.zeros_like(mse)
+    choice = torch.zeros_like(mse)
     if cfg.lambda_choice > 0:
+        choice = choice_loss(pred, q, mask, cfg)
         total = total + cfg.lambda_choice * choice
     return {"loss": total, "mse": mse, "rank": rank, "stay": stay, "choice": choice}
