@@ -144,6 +144,11 @@ def test_shares_and_scenarios_are_deterministic():
     assert all(20 <= s.width <= 35 and 1 <= len(s.uavs) <= 7 for s in a)
     with pytest.raises(ValueError, match="dynamic_share"):
         CollectConfig(dynamic_share=1.5)
+    big = [episode_scenario(CollectConfig(seed=1, uavs=(8, 12)), i) for i in range(30)]
+    assert {len(s.uavs) for s in big} <= set(range(8, 13)) and len({len(s.uavs) for s in big}) >= 3
+    for bad in ((0, 3), (5, 3), (4,)):
+        with pytest.raises(ValueError, match="uavs must be"):
+            CollectConfig(uavs=bad)
 
 
 def cli(*args):
@@ -155,12 +160,14 @@ def cli(*args):
 def test_cli_help_and_errors(tmp_path, capsys):
     proc = cli("collect", "--help")
     assert proc.returncode == 0, proc.stderr
-    for flag in ("--teacher", "--episodes", "--jobs", "--out", "--seed", "--dynamic-share",
+    for flag in ("--teacher", "--episodes", "--jobs", "--out", "--seed", "--dynamic-share", "--uavs",
                  "--events-share", "expert", "greedy", "collect_summary.json", "resume"):
         assert flag in proc.stdout, flag
     assert "collect" in cli("--help").stdout
     bad = cli("collect", "--out", tmp_path / "x", "--dynamic-share", "2")
     assert bad.returncode == 2 and "fraction" in bad.stderr
+    bad = cli("collect", "--out", tmp_path / "x", "--uavs", "9,3")
+    assert bad.returncode == 2 and "uavs must be" in bad.stderr and "9,3" in bad.stderr
     # in-process: a tiny collection through the CLI, then a clear error on changed settings
     out = tmp_path / "cli"
     args = ["collect", "--teacher", "greedy", "--episodes", "2", "--jobs", "1", "--sides", "8",

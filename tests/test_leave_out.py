@@ -101,6 +101,21 @@ def test_dagger_rollouts_redraw_excluded_teams():
             assert a.to_dict() == b.to_dict()
 
 
+
+def test_dagger_uavs_sets_the_rollout_teams_and_is_checked():
+    args = TrainArgs(data="d", dagger_episodes=16, dagger_uavs=(8, 12))
+    teams = [len(s.uavs) for s in rollout_scenarios(args, 1, set())]
+    assert min(teams) >= 8 and max(teams) <= 12 and len(set(teams)) >= 3
+    plain = [len(s.uavs) for s in rollout_scenarios(TrainArgs(data="d", dagger_episodes=16),
+                                                   1, set())]
+    assert max(plain) <= 7                          # Table II's 1-7 by default
+    for bad in ((0, 4), (5, 3), (4,)):
+        with pytest.raises(ValueError, match="dagger_uavs must be"):
+            TrainArgs(data="d", dagger_uavs=bad)
+    with pytest.raises(ValueError, match="leaves no team size"):
+        TrainArgs(data="d", dagger_uavs=(8, 9), exclude_uavs=(8, 9), dagger_rounds=1)
+    TrainArgs(data="d", dagger_uavs=(8, 9), exclude_uavs=(2, 3), dagger_rounds=1)
+
 # ----------------------------------------------------------------- the paper suite
 @pytest.mark.timeout(240)
 def test_suite_trains_exports_resumes_and_reports_leave_out_students(data_dir, tmp_path,

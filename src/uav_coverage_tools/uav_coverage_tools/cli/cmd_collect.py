@@ -27,6 +27,7 @@ ones are flown again. A larger --episodes extends a finished collection.
 examples:
   uav-coverage collect --teacher expert --episodes 300 --jobs 2 --out data/expert
   uav-coverage collect --teacher greedy --episodes 5 --sides 10,12 --max-steps 80 --out /tmp/c
+  uav-coverage collect --episodes 300 --uavs 1,12 --out data/teams   # larger teams too
 """
 
 
@@ -81,6 +82,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "site or scattered (default: %(default)s)")
     parser.add_argument("--sides", type=_int_list, metavar="A,B,..",
                         help="grid side choices [cells] (default: Table II's 20,25,30,35)")
+    parser.add_argument("--uavs", type=_int_list, metavar="LO,HI",
+                        help="smallest and largest team of the random scenarios (default: "
+                             "Table II's 1,7; the map families keep their 4-16)")
     parser.add_argument("--max-steps", type=_positive, default=300, metavar="N",
                         help="stop an episode after N steps (default: %(default)s)")
     parser.add_argument("--no-greedy", action="store_true",
@@ -138,6 +142,8 @@ def handle(args: argparse.Namespace) -> int:
                   max_steps=args.max_steps, compare_greedy=not args.no_greedy)
     if args.sides:
         kwargs["sides"] = args.sides
+    if args.uavs:
+        kwargs["uavs"] = args.uavs
     try:
         cfg = CollectConfig(**kwargs)
     except ValueError as e:

@@ -92,6 +92,9 @@ class TrainArgs:
     i), never one of the training data's scenario seeds)"""
     dagger_sides: tuple[int, ...] = TABLE2_SIDES
     """grid sides [cells] of the DAgger scenarios (Table II by default)"""
+    dagger_uavs: tuple[int, ...] = TABLE2_UAVS
+    """smallest and largest team of the DAgger scenarios (Table II's 1 7 by default; the map
+    families keep their own 4-16)"""
     dagger_mix: bool = True
     """DAgger scenarios with `collect`'s shares of dynamic obstacles, static walls and UAV
     failures/joins (off: plain Table II scenarios)"""
@@ -128,6 +131,7 @@ class TrainArgs:
 
     def __post_init__(self):
         self.dagger_sides = tuple(int(s) for s in self.dagger_sides)
+        self.dagger_uavs = tuple(int(n) for n in self.dagger_uavs)
         self.exclude_uavs = tuple(sorted({int(n) for n in self.exclude_uavs}))
         self.cnn_channels = tuple(int(c) for c in self.cnn_channels)
         self.validate()
@@ -159,6 +163,10 @@ class TrainArgs:
             raise ValueError(f"dagger_episodes must be <= 100000, got {self.dagger_episodes}")
         if not self.dagger_sides or min(self.dagger_sides) < 2:
             raise ValueError(f"dagger_sides must be grid sides >= 2, got {self.dagger_sides}")
+        if (len(self.dagger_uavs) != 2 or self.dagger_uavs[0] < 1
+                or self.dagger_uavs[1] < self.dagger_uavs[0]):
+            raise ValueError(f"dagger_uavs must be the smallest and largest team, 1 <= lo <= hi "
+                             f"(e.g. 1 12), got {self.dagger_uavs}")
         if len(self.cnn_channels) != 3 or min(self.cnn_channels) < 1:
             raise ValueError(f"cnn_channels must be three widths >= 1 (e.g. 64 128 256), got "
                              f"{self.cnn_channels}")
@@ -170,7 +178,7 @@ class TrainArgs:
                              f"{self.plan_kind!r}")
         if self.exclude_uavs and self.exclude_uavs[0] < 1:
             raise ValueError(f"exclude_uavs must be team sizes >= 1, got {self.exclude_uavs}")
-        lo, hi = TABLE2_UAVS
+        lo, hi = self.dagger_uavs
         if self.dagger_rounds and set(range(lo, hi + 1)) <= set(self.exclude_uavs):
             raise ValueError(f"exclude_uavs {self.exclude_uavs} leaves no team size for the "
                              f"DAgger scenarios ({lo}-{hi} UAVs): exclude fewer or use no "

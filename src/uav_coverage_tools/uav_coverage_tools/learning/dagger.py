@@ -108,7 +108,8 @@ def rollout_scenarios(args: TrainArgs, k: int, used: set[int]) -> list:
                 sc = random_scenario(s, static=mix and u[0] < shares.static_share,
                                      dynamic=mix and u[1] < shares.dynamic_share,
                                      fail=kind in (0, 2), join=kind in (1, 2),
-                                     sides=args.dagger_sides, max_steps=args.dagger_max_steps,
+                                     sides=args.dagger_sides, uavs=args.dagger_uavs,
+                                     max_steps=args.dagger_max_steps,
                                      name=f"dagger-r{k:02d}-ep{i:05d}")
             if len(sc.uavs) not in leave:        # a left-out team size: draw again
                 break
