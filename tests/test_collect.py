@@ -145,7 +145,8 @@ def test_shares_and_scenarios_are_deterministic():
     with pytest.raises(ValueError, match="dynamic_share"):
         CollectConfig(dynamic_share=1.5)
     big = [episode_scenario(CollectConfig(seed=1, uavs=(8, 12)), i) for i in range(30)]
-    assert {len(s.uavs) for s in big} <= set(range(8, 13)) and len({len(s.uavs) for s in big}) >= 3
+    teams = {len(s.uavs) for s in big}
+    assert teams <= set(range(8, 13)) and len(teams) >= 3
     for bad in ((0, 3), (5, 3), (4,)):
         with pytest.raises(ValueError, match="uavs must be"):
             CollectConfig(uavs=bad)
@@ -160,8 +161,8 @@ def cli(*args):
 def test_cli_help_and_errors(tmp_path, capsys):
     proc = cli("collect", "--help")
     assert proc.returncode == 0, proc.stderr
-    for flag in ("--teacher", "--episodes", "--jobs", "--out", "--seed", "--dynamic-share", "--uavs",
-                 "--events-share", "expert", "greedy", "collect_summary.json", "resume"):
+    for flag in ("--teacher", "--episodes", "--jobs", "--out", "--seed", "--dynamic-share",
+                 "--uavs", "--events-share", "expert", "greedy", "collect_summary.json", "resume"):
         assert flag in proc.stdout, flag
     assert "collect" in cli("--help").stdout
     bad = cli("collect", "--out", tmp_path / "x", "--dynamic-share", "2")

@@ -101,7 +101,6 @@ def test_dagger_rollouts_redraw_excluded_teams():
             assert a.to_dict() == b.to_dict()
 
 
-
 def test_dagger_uavs_sets_the_rollout_teams_and_is_checked():
     args = TrainArgs(data="d", dagger_episodes=16, dagger_uavs=(8, 12))
     teams = [len(s.uavs) for s in rollout_scenarios(args, 1, set())]

@@ -38,6 +38,16 @@ TABLE2_THRESHOLD = 0.99
 START_CHOICES = ("drawn", "given", "mixed")
 
 
+def team_range(value, name: str = "uavs") -> tuple[int, int]:
+    """``value`` as the smallest and largest team ``(lo, hi)``, 1 <= lo <= hi; ValueError
+    naming ``name`` otherwise (``collect --uavs``, ``train --dagger-uavs``)."""
+    team = tuple(int(n) for n in value)
+    if len(team) != 2 or team[0] < 1 or team[1] < team[0]:
+        raise ValueError(f"{name} must be the smallest and largest team, 1 <= lo <= hi (e.g. "
+                         f"1,12), got {','.join(map(str, team))}")
+    return team
+
+
 def random_scenario(seed: int, *, static: bool = False, dynamic: bool = False,
                     fail: bool = False, join: bool = False, starts: str = "drawn",
                     sides: tuple[int, ...] = TABLE2_SIDES, radii: tuple[int, ...] = TABLE2_RADII,
@@ -58,8 +68,9 @@ def random_scenario(seed: int, *, static: bool = False, dynamic: bool = False,
     """
     if starts not in START_CHOICES:
         raise ValueError(f"starts must be one of {', '.join(START_CHOICES)}, got {starts!r}")
-    if not sides or not radii or uavs[0] < 1 or uavs[1] < uavs[0]:
-        raise ValueError("sides and radii must be non-empty and uavs a range (lo, hi), 1 <= lo <= hi")
+    if not sides or not radii:
+        raise ValueError("sides and radii must be non-empty")
+    uavs = team_range(uavs)
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x5CE7]))
     width = int(rng.choice(sides))
     height = int(rng.choice(sides))

@@ -16,7 +16,7 @@ from typing import Optional
 
 from uav_coverage_core.features.encoder import FEATURE_SETS
 from uav_coverage_core.planners.plan_tracker import TRACKER_KINDS
-from uav_coverage_core.scenario.generator import TABLE2_SIDES, TABLE2_UAVS
+from uav_coverage_core.scenario.generator import TABLE2_SIDES, TABLE2_UAVS, team_range
 
 RUN_FILES = {"args": "args.json", "log": "log.csv", "metrics": "metrics.json",
              "curves": "curves.png", "onnx": "student.onnx", "data": "data_summary.json"}
@@ -131,7 +131,7 @@ class TrainArgs:
 
     def __post_init__(self):
         self.dagger_sides = tuple(int(s) for s in self.dagger_sides)
-        self.dagger_uavs = tuple(int(n) for n in self.dagger_uavs)
+        self.dagger_uavs = team_range(self.dagger_uavs, "dagger_uavs")
         self.exclude_uavs = tuple(sorted({int(n) for n in self.exclude_uavs}))
         self.cnn_channels = tuple(int(c) for c in self.cnn_channels)
         self.validate()
@@ -163,10 +163,6 @@ class TrainArgs:
             raise ValueError(f"dagger_episodes must be <= 100000, got {self.dagger_episodes}")
         if not self.dagger_sides or min(self.dagger_sides) < 2:
             raise ValueError(f"dagger_sides must be grid sides >= 2, got {self.dagger_sides}")
-        if (len(self.dagger_uavs) != 2 or self.dagger_uavs[0] < 1
-                or self.dagger_uavs[1] < self.dagger_uavs[0]):
-            raise ValueError(f"dagger_uavs must be the smallest and largest team, 1 <= lo <= hi "
-                             f"(e.g. 1 12), got {self.dagger_uavs}")
         if len(self.cnn_channels) != 3 or min(self.cnn_channels) < 1:
             raise ValueError(f"cnn_channels must be three widths >= 1 (e.g. 64 128 256), got "
                              f"{self.cnn_channels}")

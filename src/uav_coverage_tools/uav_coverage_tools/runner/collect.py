@@ -35,7 +35,7 @@ import numpy as np
 
 from uav_coverage_core.planners.base import ActionValues, Decision, Planner
 from uav_coverage_core.scenario.generator import (MAP_FAMILIES, TABLE2_RADII, TABLE2_SIDES, TABLE2_UAVS,
-                                  family_scenario, random_scenario)
+                                  family_scenario, random_scenario, team_range)
 from uav_coverage_core.scenario.model import Scenario
 from uav_coverage_core.world.msg_codec import snapshot_roundtrip
 from uav_coverage_core.world.snapshot import Snapshot
@@ -91,10 +91,7 @@ class CollectConfig:
             raise ValueError(f"seed must be >= 0, got {self.seed}")
         if self.max_steps < 1:
             raise ValueError(f"max_steps must be >= 1, got {self.max_steps}")
-        object.__setattr__(self, "uavs", tuple(int(n) for n in self.uavs))
-        if len(self.uavs) != 2 or self.uavs[0] < 1 or self.uavs[1] < self.uavs[0]:
-            raise ValueError(f"uavs must be the smallest and largest team, 1 <= lo <= hi (e.g. "
-                             f"1,12), got {','.join(map(str, self.uavs))}")
+        object.__setattr__(self, "uavs", team_range(self.uavs))
 
     def to_dict(self) -> dict:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
